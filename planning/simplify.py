@@ -9,6 +9,8 @@ vertex never lengthens the path (triangle inequality).
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -27,9 +29,16 @@ def _length(P: list[FloatArray]) -> float:
 
 
 class _Simplifier:
-    def __init__(self, problem: PlanningProblem, rng: np.random.Generator) -> None:
+    def __init__(
+        self, problem: PlanningProblem, rng: np.random.Generator, min_segment: float
+    ) -> None:
         self.ok = problem.checker.motion_from_valid
         self.rng = rng
+        self.min_seg = float(min_segment)
+
+    def long_enough(self, *segs: tuple[FloatArray, FloatArray]) -> bool:
+        """New segments must respect min_segment, so later pruning has less to undo."""
+        return all(_seg_len(a, b) >= self.min_seg for a, b in segs)
 
     def dedupe(self, P: list[FloatArray]) -> list[FloatArray]:
         out = [P[0]]
@@ -41,6 +50,13 @@ class _Simplifier:
                 out.pop()
             out.append(P[-1])
         return out
+
+    def short_ok(self, a: FloatArray, p: FloatArray, q: FloatArray, c: FloatArray) -> bool:
+        """Moving vertex p to q must not make a segment newly shorter than min_segment."""
+        m = self.min_seg
+        return (_seg_len(a, q) >= min(m, _seg_len(a, p))) and (
+            _seg_len(q, c) >= min(m, _seg_len(p, c))
+        )
 
     def reduce_vertices(self, P: list[FloatArray]) -> list[FloatArray]:
         """Greedy: from each kept vertex jump to the farthest vertex it can see directly."""
@@ -66,12 +82,10 @@ class _Simplifier:
             t1, t2 = self.rng.random(2)
             a = P[s1] + t1 * (P[s1 + 1] - P[s1])
             b = P[s2] + t2 * (P[s2 + 1] - P[s2])
-            old = (
-                _seg_len(a, P[s1 + 1])
-                + _length(P[s1 + 1 : s2 + 1])
-                + _seg_len(P[s2], b)
-            )
+            old = _seg_len(a, P[s1 + 1]) + _length(P[s1 + 1 : s2 + 1]) + _seg_len(P[s2], b)
             if _seg_len(a, b) >= old - _EPS:
+                continue
+            if not self.long_enough((P[s1], a), (a, b), (b, P[s2 + 1])):
                 continue
             # a and b lie on valid segments, so their spheres are free: check the new edge.
             if self.ok(a, b) and self.ok(P[s1], a) and self.ok(b, P[s2 + 1]):
@@ -93,7 +107,12 @@ class _Simplifier:
                 while alpha > 1 / 128:
                     q = p + alpha * (m - p)
                     new = _seg_len(a, q) + _seg_len(q, c)
-                    if new < old - _EPS and self.ok(a, q) and self.ok(q, c):
+                    if (
+                        new < old - _EPS
+                        and self.short_ok(a, p, q, c)
+                        and self.ok(a, q)
+                        and self.ok(q, c)
+                    ):
                         P[i] = q
                         gain += old - new
                         break
@@ -103,7 +122,9 @@ class _Simplifier:
         return P
 
     def perturb(
-        self, P: list[FloatArray], scales: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03, 0.01),
+        self,
+        P: list[FloatArray],
+        scales: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03, 0.01),
         tries: int = 12,
     ) -> list[FloatArray]:
         """Random local moves of interior vertices (OMPL's perturbPath), shrinking the step.
@@ -116,17 +137,29 @@ class _Simplifier:
                     a, p, c = P[i - 1], P[i], P[i + 1]
                     q = p + scale * self.rng.standard_normal(3)
                     old = _seg_len(a, p) + _seg_len(p, c)
-                    if _seg_len(a, q) + _seg_len(q, c) < old - _EPS and self.ok(a, q) and self.ok(q, c):
+                    shorter = _seg_len(a, q) + _seg_len(q, c) < old - _EPS
+                    if shorter and self.short_ok(a, p, q, c) and self.ok(a, q) and self.ok(q, c):
                         P[i] = q
         return P
 
     def subdivide(self, P: list[FloatArray], min_len: float) -> list[FloatArray]:
         out = [P[0]]
-        for a, b in zip(P[:-1], P[1:], strict=True):
+        for a, b in itertools.pairwise(P):
             if _seg_len(a, b) > max(min_len, 1e-6):
                 out.append((a + b) / 2)
             out.append(b)
         return out
+
+    def _merge(self, P: list[FloatArray], i: int) -> bool:
+        """Replace interior vertices i, i+1 by one point on their segment, if no longer."""
+        a, p, q, c = P[i - 1], P[i], P[i + 1], P[i + 2]
+        old = _seg_len(a, p) + _seg_len(p, q) + _seg_len(q, c)
+        for t in (0.5, 0.25, 0.75, 0.1, 0.9):
+            m = p + t * (q - p)
+            if _seg_len(a, m) + _seg_len(m, c) <= old + _EPS and self.ok(a, m) and self.ok(m, c):
+                P[i : i + 2] = [m]
+                return True
+        return False
 
     def enforce_min_segment(self, P: list[FloatArray], min_segment: float) -> list[FloatArray]:
         """Drop vertices that make a segment shorter than min_segment, where that is valid."""
@@ -142,6 +175,8 @@ class _Simplifier:
                         del P[k]
                         changed = True
                         break
+                if not changed and i > 0 and i + 1 < len(P) - 1:
+                    changed = self._merge(P, i)
                 if changed:
                     break
         return P
@@ -166,7 +201,7 @@ def simplify_path(
     if len(P0) <= 2:
         return P0.copy()
     rng = rng if rng is not None else np.random.default_rng(0)
-    s = _Simplifier(problem, rng)
+    s = _Simplifier(problem, rng, min_segment)
     P = s.dedupe([p.copy() for p in P0])
     best = _length(P)
     best_P = list(P)
@@ -180,8 +215,8 @@ def simplify_path(
         P = s.reduce_vertices(P)
         P = s.tighten(s.perturb(P))
         L = _length(P)
-        if L > best - 1e-4:
-            if L <= best:
+        if best - 1e-4 < L:
+            if best >= L:
                 best, best_P = L, list(P)
             break
         best, best_P = L, list(P)

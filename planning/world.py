@@ -66,7 +66,9 @@ def _is_closed(faces: NDArray[np.int64]) -> bool:
     return bool(np.all(counts == 2))
 
 
-def winding_numbers(vertices: FloatArray, faces: NDArray[np.int64], points: FloatArray) -> FloatArray:
+def winding_numbers(
+    vertices: FloatArray, faces: NDArray[np.int64], points: FloatArray
+) -> FloatArray:
     """Generalised winding number of a triangle mesh at each point (van Oosterom-Strackee).
 
     ~1 inside a closed, consistently oriented mesh, ~0 outside; orientation-agnostic when
@@ -162,7 +164,9 @@ class World:
         r, L = _positive(radius, "radius"), _positive(length, "length")
         R = _rot(rotation)
         half = np.abs(R[:, 2]) * L / 2 + r
-        return self._add("capsule", fcl.Capsule(r, L), c, R, half, params={"radius": r, "length": L})
+        return self._add(
+            "capsule", fcl.Capsule(r, L), c, R, half, params={"radius": r, "length": L}
+        )
 
     def add_mesh(self, vertices: ArrayLike, faces: ArrayLike) -> int:
         V = np.ascontiguousarray(vertices, dtype=float)
@@ -257,7 +261,16 @@ class World:
         P = np.atleast_2d(np.asarray(points, dtype=float))
         out = np.full(len(P), np.inf)
         for ob in self.obstacles:
-            out = np.minimum(out, self._sdf(ob, P))
+            if ob.kind != "mesh":
+                out = np.minimum(out, self._sdf(ob, P))
+        # Meshes last and only where their bounding box is nearer than the best so far: the
+        # box distance is a lower bound on the mesh distance.
+        for ob in self.obstacles:
+            if ob.kind == "mesh":
+                gap = np.maximum(np.maximum(ob.aabb_min - P, P - ob.aabb_max), 0.0)
+                near = np.linalg.norm(gap, axis=1) < out
+                if np.any(near):
+                    out[near] = np.minimum(out[near], self._sdf(ob, P[near]))
         return out
 
     def distance(self, point: ArrayLike) -> float:

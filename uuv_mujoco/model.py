@@ -42,6 +42,9 @@ class VehicleConfig:
     integrator: Literal["RK4", "Euler", "implicitfast"] = "RK4"
     restoring: Literal["literal", "stable"] | None = None  # None: literal for 5-DOF, stable for 6
     overrides: tuple[tuple[str, tuple[float, ...]], ...] = ()  # numeric name -> data
+    # "rigid-body": MuJoCo's roll-locked rigid body plus the Fossen terms (default);
+    # "paper-exact": 5-DOF only, cancels the couplings Eq. 13 drops (see the model card).
+    dynamics: Literal["rigid-body", "paper-exact"] = "rigid-body"
 
     @property
     def restoring_mode(self) -> str:
@@ -55,8 +58,8 @@ def load_spec(scene: bool = True, xml: Path | None = None) -> mujoco.MjSpec:
     return mujoco.MjSpec.from_file(str(path))
 
 
-def configure_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> None:
-    """Turn the MJCF's free hull into ``config``'s set-up, in place."""
+def configure_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroParams:
+    """Turn the MJCF's free hull into ``config``'s set-up, in place; return its coefficients."""
     integrators = {
         "RK4": mujoco.mjtIntegrator.mjINT_RK4,
         "Euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -85,15 +88,11 @@ def configure_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> None:
                 axis=frames.SLIDE_AXES_MJ[name],
                 armature=iso,
             )
-        hull.add_joint(
-            name="yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=frames.YAW_AXIS_MJ, armature=added[5]
-        )
-        hull.add_joint(
-            name="pitch",
-            type=mujoco.mjtJoint.mjJNT_HINGE,
-            axis=frames.PITCH_AXIS_MJ,
-            armature=added[4],
-        )
+        hull.add_joint(name="yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=frames.YAW_AXIS_MJ)
+        hull.add_joint(name="pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=frames.PITCH_AXIS_MJ)
+    # Rotational added inertia behaves exactly as extra rigid inertia (same kinetic energy).
+    hull.inertia = [i + a for i, a in zip(params.inertia, added[3:], strict=True)]
+    return params
 
 
 def read_params_from_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroParams:
@@ -133,12 +132,13 @@ def build_vehicle(config: VehicleConfig, spec: mujoco.MjSpec | None = None):
     dof after compiling, since MJCF armature is one number per joint.
     """
     spec = spec if spec is not None else load_spec()
-    configure_spec(spec, config)
-    params = read_params_from_spec(spec, config)
+    params = configure_spec(spec, config)
     model = spec.compile()
     if config.dof == 6:
-        added = params.added_mass
+        # MJCF armature is one number per joint; the free joint's translation needs iso only.
         dof0 = model.jnt_dofadr[model.joint("root").id]
-        model.dof_armature[dof0 : dof0 + 3] = min(added[:3])
-        model.dof_armature[dof0 + 3 : dof0 + 6] = added[3:]
+        model.dof_armature[dof0 : dof0 + 3] = min(params.added_mass[:3])
+        model.dof_armature[dof0 + 3 : dof0 + 6] = 0.0
+        # MuJoCo 4 caches inertia-derived constants at compile time: recompute them.
+        mujoco.mj_setConst(model, mujoco.MjData(model))
     return model, params

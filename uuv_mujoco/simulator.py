@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from . import callbacks, frames
-from .forces import make_kernel_5dof, make_kernel_6dof
+from .forces import make_kernel_5dof, make_kernel_5dof_paper_exact, make_kernel_6dof
 from .model import ACTUATORS, HULL_BODY, VehicleConfig, build_vehicle
 
 
@@ -46,6 +46,7 @@ _WATCHED_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQPOS,
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
     mujoco.mjtWarning.mjWARN_CONTACTFULL,
     mujoco.mjtWarning.mjWARN_CNSTRFULL,
 )
@@ -87,13 +88,29 @@ class Simulator:
         self._qpos = memoryview(self.data.qpos)
         self._qvel = memoryview(self.data.qvel)
         self._ctrl = memoryview(self.data.ctrl)
-        make = make_kernel_5dof if self.dof == 5 else make_kernel_6dof
         surge = self.actuator_ids[0]
         lo, hi = self.ctrl_range[0]
         ctrl = self._ctrl
+        ranges = [tuple(map(float, self.ctrl_range[i])) for i in range(3)]
+        (l1, h1), (l5, h5), (l6, h6) = ranges
+        i1, i5, i6 = self.actuator_ids
 
         def ctrl_surge() -> float:
             return min(max(ctrl[surge], lo), hi)
+
+        def ctrl_all() -> tuple[float, float, float]:
+            return (
+                min(max(ctrl[i1], l1), h1),
+                min(max(ctrl[i5], l5), h5),
+                min(max(ctrl[i6], l6), h6),
+            )
+
+        if self.config.dynamics == "paper-exact":
+            if self.dof != 5:
+                raise ValueError("the paper-exact dynamics exist for the 5-DOF set-up only")
+            make, ctrl_surge = make_kernel_5dof_paper_exact, ctrl_all  # type: ignore[assignment]
+        else:
+            make = make_kernel_5dof if self.dof == 5 else make_kernel_6dof
 
         gravity = float(np.linalg.norm(self.model.opt.gravity))
         kernel = make(

@@ -1,0 +1,78 @@
+<!--
+  uuv-mujoco: a torpedo-shaped unmanned underwater vehicle (Demim et al., ICINCO 2023).
+  Frames: MuJoCo world is x north, y west, z up; the hull body is x forward, y port, z up.
+  The hydrodynamic coefficients below use Fossen's NED/FRD convention and SI units.
+  See README.md beside this file for every value and its source.
+-->
+<mujoco model="uuv">
+  <compiler angle="radian" meshdir="assets" autolimits="true"/>
+
+  <option timestep="0.01" integrator="RK4" gravity="0 0 -9.8"/>
+
+  <default>
+    <default class="uuv">
+      <default class="visual">
+        <geom type="mesh" group="2" contype="0" conaffinity="0" density="0" material="hull"/>
+      </default>
+      <default class="collision">
+        <geom type="capsule" group="3" density="0" rgba="0.5 0.5 0.5 0.3"/>
+      </default>
+      <site group="4" size="0.02"/>
+    </default>
+  </default>
+
+  <asset>
+    <mesh name="hull" file="hull.stl"/>
+    <material name="hull" rgba="0.96 0.70 0.10 1" specular="0.4" shininess="0.5"/>
+  </asset>
+
+  <custom>
+    <!-- Fossen order [surge sway heave roll pitch yaw]; rigid body plus added mass. -->
+    <numeric name="hydro_mass_total" data="215 255 255 3.2 80 80"/>
+    <!-- Linear damping Xu Yv Zw Kp Mq Nr [kg/s, kg m^2/s]. -->
+    <numeric name="hydro_damping_linear" data="70 100 100 10 50 50"/>
+    <!-- Quadratic damping Xuu Yvv Zww Kpp Mqq Nrr [kg/m, kg m^2]. -->
+    <numeric name="hydro_damping_quadratic" data="100 200 200 10 100 100"/>
+    <!-- Weight W and buoyancy B [N]. -->
+    <numeric name="hydro_weight" data="1813"/>
+    <numeric name="hydro_buoyancy" data="1813"/>
+    <!-- Centre of gravity and of buoyancy below the body origin, paper's values [m]. -->
+    <numeric name="hydro_z_gravity" data="0.01"/>
+    <numeric name="hydro_z_buoyancy" data="0.01"/>
+    <!-- Stable variant: centre of gravity this far below the centre of buoyancy [m]. -->
+    <numeric name="hydro_stable_bg" data="0.01"/>
+  </custom>
+
+  <worldbody>
+    <body name="hull" childclass="uuv">
+      <freejoint name="root"/>
+      <!-- Rigid body only; the added mass is applied by uuv_mujoco (see README.md). -->
+      <inertial pos="0 0 0" mass="185" diaginertia="3.2 40 40"/>
+      <geom name="hull_visual" class="visual" mesh="hull"/>
+      <geom name="hull_collision" class="collision" size="0.194" fromto="-0.806 0 0 0.806 0 0"/>
+      <site name="centre_of_buoyancy" pos="0 0 0"/>
+      <site name="thruster" pos="-1.0 0 0"/>
+      <camera name="chase" mode="trackcom" pos="-6 0 1.5" xyaxes="0 -1 0 0.24 0 1"/>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <!-- Positive surge force drives the hull forward. -->
+    <motor name="surge_force" site="thruster" gear="1 0 0 0 0 0" ctrlrange="-800 800"/>
+    <!-- Body y is port, so a torque about -y is a nose-up (positive Fossen) pitch torque. -->
+    <motor name="pitch_torque" site="centre_of_buoyancy" gear="0 0 0 0 -1 0" ctrlrange="-200 200"/>
+    <!-- Body z is up, so a torque about -z turns to starboard (positive Fossen yaw). -->
+    <motor name="yaw_torque" site="centre_of_buoyancy" gear="0 0 0 0 0 -1" ctrlrange="-200 200"/>
+  </actuator>
+
+  <sensor>
+    <framepos name="position" objtype="site" objname="centre_of_buoyancy"/>
+    <framequat name="orientation" objtype="site" objname="centre_of_buoyancy"/>
+    <velocimeter name="body_linear_velocity" site="centre_of_buoyancy"/>
+    <gyro name="body_angular_velocity" site="centre_of_buoyancy"/>
+  </sensor>
+
+  <keyframe>
+    <key name="home" qpos="0 0 -5 1 0 0 0"/>
+  </keyframe>
+</mujoco>

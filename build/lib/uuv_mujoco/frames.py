@@ -1,0 +1,127 @@
+"""The one place where the paper's frames meet MuJoCo's.
+
+Paper (Fossen): earth frame NED (x north, y east, z down), body frame FRD (x forward,
+y starboard, z down), Euler angles ZYX (psi, theta, phi), theta > 0 nose up.
+MuJoCo and viser: world x north, y west, z up; body x forward, y port, z up.
+Both maps are the rotation T = diag(1, -1, -1) (a half turn about north), so a vector
+converts by negating its y and z components, and a rotation R by T R T.
+
+In the 5-DOF set-up the slide joints are declared along +north, +east and +down and the
+hinges along down (yaw) and starboard (pitch), so qpos = [x, y, z, psi, theta] and
+qvel = [xdot, ydot, zdot, psidot, thetadot] are already in the paper's frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# Joint axes of the 5-DOF set-up, in MuJoCo coordinates (world for slides, body for pitch).
+SLIDE_AXES_MJ = {"north": (1.0, 0.0, 0.0), "east": (0.0, -1.0, 0.0), "down": (0.0, 0.0, -1.0)}
+YAW_AXIS_MJ = (0.0, 0.0, -1.0)
+PITCH_AXIS_MJ = (0.0, -1.0, 0.0)
+
+_T = np.diag([1.0, -1.0, -1.0])
+
+
+def wrap_angle(angle: float) -> float:
+    """Smallest signed angle equivalent to ``angle``, in [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def ned_to_mj(vec: np.ndarray) -> np.ndarray:
+    """NED (or FRD) vector(s), shape (..., 3), to MuJoCo world (or FLU body) coordinates."""
+    out = np.array(vec, dtype=float, copy=True)
+    out[..., 1:3] *= -1.0
+    return out
+
+
+mj_to_ned = ned_to_mj  # T is its own inverse.
+
+
+def rotation_ned_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
+    """R_nb (body FRD -> NED), Fossen's ZYX convention."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    return np.array(
+        [
+            [cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+            [sp * ct, cp * cf + sf * st * sp, -cp * sf + sp * st * cf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def euler_from_rotation_ned(R: np.ndarray) -> tuple[float, float, float]:
+    """(phi, theta, psi) of R_nb; theta is clipped away from the +-pi/2 singularity."""
+    st = max(-1.0, min(1.0, -float(R[2, 0])))
+    return math.atan2(R[2, 1], R[2, 2]), math.asin(st), math.atan2(R[1, 0], R[0, 0])
+
+
+def quat_mj_from_rotation_ned(R_nb: np.ndarray) -> np.ndarray:
+    """MuJoCo world quaternion (w, x, y, z) of a body whose NED attitude is R_nb."""
+    return quat_from_matrix(_T @ R_nb @ _T)
+
+
+def rotation_ned_from_quat_mj(quat: np.ndarray) -> np.ndarray:
+    """R_nb from a MuJoCo world quaternion of the hull body."""
+    return _T @ matrix_from_quat(quat) @ _T
+
+
+def quat_mj_from_euler(phi: float, theta: float, psi: float) -> np.ndarray:
+    return quat_mj_from_rotation_ned(rotation_ned_from_euler(phi, theta, psi))
+
+
+def matrix_from_quat(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = (float(c) for c in q)
+    n = w * w + x * x + y * y + z * z
+    s = 2.0 / n
+    return np.array(
+        [
+            [1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+            [s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)],
+            [s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)],
+        ]
+    )
+
+
+def quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0:
+        s = 2.0 * math.sqrt(tr + 1.0)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    out = np.array(q)
+    out /= np.linalg.norm(out)
+    return -out if out[0] < 0 else out
+
+
+def body_velocity_5dof(qvel: tuple[float, ...], theta: float, psi: float) -> tuple[float, ...]:
+    """Body velocities (u, v, w, p, q, r) of the 5-DOF set-up from its qvel.
+
+    The roll hinge is absent, so p = -psidot sin(theta) is not zero when the hull is pitched
+    and turning: the paper's reduced model drops it.
+    """
+    xd, yd, zd, psid, thd = qvel
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    u = cp * ct * xd + sp * ct * yd - st * zd
+    v = -sp * xd + cp * yd
+    w = cp * st * xd + sp * st * yd + ct * zd
+    return u, v, w, -st * psid, thd, ct * psid
+
+
+def ned_positions_to_viewer(points: np.ndarray) -> np.ndarray:
+    """NED points (..., 3) to viser/MuJoCo z-up world coordinates."""
+    return ned_to_mj(points)

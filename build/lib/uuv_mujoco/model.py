@@ -1,0 +1,142 @@
+"""Build the vehicle's MuJoCo model from the one MJCF source, and read its coefficients.
+
+``models/uuv/uuv.xml`` declares a free-floating hull (6-DOF). The paper's 5-DOF set-up is
+derived from it with ``mujoco.MjSpec``: the free joint is replaced by slides along north,
+east and down, then a yaw hinge about down and a pitch hinge about starboard (roll locked).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+import numpy as np
+
+from . import frames, paths
+from .hydrodynamics import HydroParams
+
+Dof = Literal[5, 6]
+HULL_BODY = "hull"
+ACTUATORS = ("surge_force", "pitch_torque", "yaw_torque")
+NUMERICS = {
+    "mass_total": "hydro_mass_total",
+    "damping_linear": "hydro_damping_linear",
+    "damping_quadratic": "hydro_damping_quadratic",
+    "weight": "hydro_weight",
+    "buoyancy": "hydro_buoyancy",
+    "z_gravity": "hydro_z_gravity",
+    "z_buoyancy": "hydro_z_buoyancy",
+}
+STABLE_BG = "hydro_stable_bg"
+JOINTS_5DOF = ("north", "east", "down", "yaw", "pitch")
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    """How to build the vehicle model."""
+
+    dof: Dof = 5
+    physics_dt: float = 0.01
+    integrator: Literal["RK4", "Euler", "implicitfast"] = "RK4"
+    restoring: Literal["literal", "stable"] | None = None  # None: literal for 5-DOF, stable for 6
+    overrides: tuple[tuple[str, tuple[float, ...]], ...] = ()  # numeric name -> data
+    # "rigid-body": MuJoCo's roll-locked rigid body plus the Fossen terms (default);
+    # "paper-exact": 5-DOF only, cancels the couplings Eq. 13 drops (see the model card).
+    dynamics: Literal["rigid-body", "paper-exact"] = "rigid-body"
+
+    @property
+    def restoring_mode(self) -> str:
+        if self.restoring is not None:
+            return self.restoring
+        return "literal" if self.dof == 5 else "stable"
+
+
+def load_spec(scene: bool = True, xml: Path | None = None) -> mujoco.MjSpec:
+    path = xml or (paths.scene_xml() if scene else paths.uuv_xml())
+    return mujoco.MjSpec.from_file(str(path))
+
+
+def configure_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroParams:
+    """Turn the MJCF's free hull into ``config``'s set-up, in place; return its coefficients."""
+    integrators = {
+        "RK4": mujoco.mjtIntegrator.mjINT_RK4,
+        "Euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    }
+    spec.option.timestep = config.physics_dt
+    spec.option.integrator = integrators[config.integrator]
+    for name, data in config.overrides:
+        numeric = spec.numeric(name)
+        if numeric is None:
+            raise KeyError(f"the model has no coefficient {name!r}")
+        numeric.data = list(data)
+    params = read_params_from_spec(spec, config)
+    hull = spec.body(HULL_BODY)
+    added = params.added_mass
+    iso = min(added[:3])
+    if config.dof == 5:
+        for joint in list(hull.joints):
+            spec.delete(joint)
+        for key in list(spec.keys):
+            spec.delete(key)
+        for name in ("north", "east", "down"):
+            hull.add_joint(
+                name=name,
+                type=mujoco.mjtJoint.mjJNT_SLIDE,
+                axis=frames.SLIDE_AXES_MJ[name],
+                armature=iso,
+            )
+        hull.add_joint(name="yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=frames.YAW_AXIS_MJ)
+        hull.add_joint(name="pitch", type=mujoco.mjtJoint.mjJNT_HINGE, axis=frames.PITCH_AXIS_MJ)
+    # Rotational added inertia behaves exactly as extra rigid inertia (same kinetic energy).
+    hull.inertia = [i + a for i, a in zip(params.inertia, added[3:], strict=True)]
+    return params
+
+
+def read_params_from_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroParams:
+    hull = spec.body(HULL_BODY)
+    values = {key: list(spec.numeric(name).data) for key, name in NUMERICS.items()}
+    params = HydroParams(
+        mass=float(hull.mass),
+        inertia=tuple(float(i) for i in hull.inertia),  # type: ignore[arg-type]
+        mass_total=tuple(values["mass_total"]),  # type: ignore[arg-type]
+        damping_linear=tuple(values["damping_linear"]),  # type: ignore[arg-type]
+        damping_quadratic=tuple(values["damping_quadratic"]),  # type: ignore[arg-type]
+        weight=values["weight"][0],
+        buoyancy=values["buoyancy"][0],
+        z_gravity=values["z_gravity"][0],
+        z_buoyancy=values["z_buoyancy"][0],
+    )
+    if config.restoring_mode == "stable":
+        params = params.with_stable_restoring(float(spec.numeric(STABLE_BG).data[0]))
+    _check_params(params)
+    return params
+
+
+def _check_params(params: HydroParams) -> None:
+    added = np.asarray(params.added_mass)
+    if np.any(added < 0):
+        raise ValueError(
+            f"added mass must be >= 0 (total mass {params.mass_total} vs rigid {params.rigid})"
+        )
+    if min(params.damping_linear) < 0 or min(params.damping_quadratic) < 0:
+        raise ValueError("damping coefficients must be >= 0")
+
+
+def build_vehicle(config: VehicleConfig, spec: mujoco.MjSpec | None = None):
+    """Compile the vehicle (optionally into a spec that already holds a scene).
+
+    Returns (MjModel, HydroParams). For the free joint, the anisotropic armature is set per
+    dof after compiling, since MJCF armature is one number per joint.
+    """
+    spec = spec if spec is not None else load_spec()
+    params = configure_spec(spec, config)
+    model = spec.compile()
+    if config.dof == 6:
+        # MJCF armature is one number per joint; the free joint's translation needs iso only.
+        dof0 = model.jnt_dofadr[model.joint("root").id]
+        model.dof_armature[dof0 : dof0 + 3] = min(params.added_mass[:3])
+        model.dof_armature[dof0 + 3 : dof0 + 6] = 0.0
+    return model, params

@@ -1,0 +1,256 @@
+"""The scenario file's schema (pydantic v2), exactly as written in TOML: degrees, lists.
+
+``scenario.py`` turns a validated ``ScenarioFile`` into the frozen in-memory ``Scenario``
+(radians, numpy arrays, resolved obstacles). Every model forbids unknown keys and is strict
+(no string -> number coercion, no bool as a number); floats must be finite.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(allow_inf_nan=False, gt=0)]
+NonNegative = Annotated[float, Field(allow_inf_nan=False, ge=0)]
+Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+PosVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
+Range = Annotated[list[Finite], Field(min_length=2, max_length=2)]
+PosRange = Annotated[list[Positive], Field(min_length=2, max_length=2)]
+Count = Annotated[int, Field(ge=0, le=10_000)]
+
+# MJCF <numeric> names of models/uuv/uuv.xml that a scenario may override, with their lengths.
+OVERRIDABLE = {
+    "hydro_mass_total": 6,
+    "hydro_damping_linear": 6,
+    "hydro_damping_quadratic": 6,
+    "hydro_weight": 1,
+    "hydro_buoyancy": 1,
+    "hydro_z_gravity": 1,
+    "hydro_z_buoyancy": 1,
+    "hydro_stable_bg": 1,
+}
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+def _ordered(r: list[float], what: str) -> None:
+    if not r[0] < r[1]:
+        raise ValueError(f"{what} must be [min, max] with min < max, got {r}")
+
+
+class InitialFile(_Model):
+    position: Vec3 | None = None
+    psi_deg: Finite | None = None
+    theta_deg: Annotated[float, Field(allow_inf_nan=False, ge=-89, le=89)] = 0.0
+    u: Finite = 0.0
+
+
+class VehicleFile(_Model):
+    dof: Literal[5, 6] = 5
+    restoring: Literal["literal", "stable"] | None = None
+    overrides: dict[str, Finite | list[Finite]] = Field(default_factory=dict)
+    initial: InitialFile = Field(default_factory=InitialFile)
+
+    @model_validator(mode="after")
+    def _check_overrides(self) -> VehicleFile:
+        for name, value in self.overrides.items():
+            if name not in OVERRIDABLE:
+                raise ValueError(
+                    f"overrides.{name}: unknown coefficient (known: {', '.join(OVERRIDABLE)})"
+                )
+            n = 1 if isinstance(value, float | int) else len(value)
+            if n != OVERRIDABLE[name]:
+                raise ValueError(f"overrides.{name}: needs {OVERRIDABLE[name]} number(s), got {n}")
+        return self
+
+
+class CurrentFile(_Model):
+    velocity_ned: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+class WorkspaceFile(_Model):
+    x: Range
+    y: Range
+    depth: Range  # [min_depth, seabed_depth], metres, positive down
+
+    @model_validator(mode="after")
+    def _check(self) -> WorkspaceFile:
+        for key in ("x", "y", "depth"):
+            _ordered(getattr(self, key), key)
+        return self
+
+
+class RouteFile(_Model):
+    start: Vec3 | None = None
+    goal: Vec3 | None = None
+    waypoints: Annotated[list[Vec3], Field(min_length=1, max_length=1000)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> RouteFile:
+        if self.waypoints is not None:
+            if self.start is not None or self.goal is not None:
+                raise ValueError("give either start and goal, or waypoints, not both")
+        elif self.start is None or self.goal is None:
+            raise ValueError("needs start and goal (to plan), or waypoints (no planning)")
+        return self
+
+
+class _ObstacleBase(_Model):
+    name: str | None = None
+    position: Vec3
+    orientation_deg: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+class SphereFile(_ObstacleBase):
+    type: Literal["sphere"]
+    radius: Positive
+
+
+class BoxFile(_ObstacleBase):
+    type: Literal["box"]
+    size: PosVec3  # full edge lengths
+
+
+class CylinderFile(_ObstacleBase):
+    type: Literal["cylinder"]
+    radius: Positive
+    length: Positive  # along the obstacle's local z
+
+
+class CapsuleFile(_ObstacleBase):
+    type: Literal["capsule"]
+    radius: Positive
+    length: Positive  # of the cylindrical part, along local z
+
+
+class MeshFile(_ObstacleBase):
+    type: Literal["mesh"]
+    file: Annotated[str, Field(min_length=1)]
+    scale: Positive | PosVec3 = 1.0
+
+
+ObstacleFile = Annotated[
+    SphereFile | BoxFile | CylinderFile | CapsuleFile | MeshFile, Field(discriminator="type")
+]
+
+
+class RandomFieldFile(_Model):
+    seed: Annotated[int, Field(ge=0)] = 0
+    spheres: Count = 0
+    boxes: Count = 0
+    columns: Count = 0  # vertical cylinders spanning the whole depth range
+    radius: PosRange = Field(default_factory=lambda: [1.0, 3.0])
+    box_size: PosRange = Field(default_factory=lambda: [2.0, 5.0])
+    keep_out: NonNegative = 5.0
+    x: Range | None = None  # sub-region for the obstacle centres; default the workspace
+    y: Range | None = None
+    depth: Range | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> RandomFieldFile:
+        for key in ("x", "y", "depth"):
+            r = getattr(self, key)
+            if r is not None:
+                _ordered(r, key)
+        for key in ("radius", "box_size"):
+            r = getattr(self, key)
+            if not r[0] <= r[1]:
+                raise ValueError(f"{key} must be [min, max] with min <= max, got {r}")
+        return self
+
+
+class PlannerFile(_Model):
+    algorithm: Literal["rrt", "rrt_star"] = "rrt_star"
+    time_budget_s: Positive = 1.0
+    max_iterations: Annotated[int, Field(ge=1)] | None = None
+    range: Positive = 10.0
+    goal_bias: Annotated[float, Field(allow_inf_nan=False, ge=0, le=1)] = 0.05
+    vehicle_radius: Positive = 1.1
+    clearance: NonNegative = 1.0
+    pitch_limit_deg: Annotated[float, Field(allow_inf_nan=False, gt=0, le=90)] = 20.0
+    simplify: bool = True
+    min_segment: NonNegative = 0.0
+
+
+class GuidanceFile(_Model):
+    mode: Literal["point", "lookahead"] = "point"
+    acceptance_radius: Positive = 3.0
+    lookahead: Positive = 6.0
+    switch_on_pass: bool = True
+
+
+class PDAxisFile(_Model):
+    kp: NonNegative | None = None
+    kd: NonNegative | None = None
+    limit: Positive | None = None
+
+
+class PDFile(_Model):
+    pitch: PDAxisFile = Field(default_factory=PDAxisFile)
+    yaw: PDAxisFile = Field(default_factory=PDAxisFile)
+
+
+class FLCFile(_Model):
+    # Free-form tables: checked by control.FuzzyController.from_params at load time.
+    pitch: dict[str, object] = Field(default_factory=dict)
+    yaw: dict[str, object] = Field(default_factory=dict)
+
+
+class ControllerFile(_Model):
+    type: Literal["flc", "pd"] = "flc"
+    preset: Literal["calibrated", "paper"] = "calibrated"
+    params_file: Annotated[str, Field(min_length=1)] | None = None
+    flc: FLCFile = Field(default_factory=FLCFile)
+    pd: PDFile = Field(default_factory=PDFile)
+
+
+class SurgeFile(_Model):
+    cruise_speed: Positive = 0.7
+    kp: NonNegative | None = None
+    ki: NonNegative | None = None
+
+
+class TimingFile(_Model):
+    control_dt: Positive = 0.01
+    physics_dt: Positive = 0.01
+    integrator: Literal["RK4", "Euler", "implicitfast"] = "RK4"
+    time_limit: Positive = 400.0
+
+    @model_validator(mode="after")
+    def _check(self) -> TimingFile:
+        if self.physics_dt > self.control_dt:
+            raise ValueError(
+                f"physics_dt {self.physics_dt} must be <= control_dt {self.control_dt}"
+            )
+        ratio = self.control_dt / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(
+                f"control_dt {self.control_dt} must be a whole multiple of "
+                f"physics_dt {self.physics_dt}"
+            )
+        if self.time_limit / self.control_dt > 1e8:
+            raise ValueError("time_limit / control_dt is over 1e8 steps")
+        return self
+
+
+class ScenarioFile(_Model):
+    name: Annotated[str, Field(min_length=1)] | None = None
+    description: str = ""
+    seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
+    vehicle: VehicleFile = Field(default_factory=VehicleFile)
+    current: CurrentFile = Field(default_factory=CurrentFile)
+    workspace: WorkspaceFile
+    route: RouteFile
+    obstacles: Annotated[list[ObstacleFile], Field(max_length=10_000)] = Field(
+        default_factory=list
+    )
+    random_field: RandomFieldFile | None = None
+    planner: PlannerFile = Field(default_factory=PlannerFile)
+    guidance: GuidanceFile = Field(default_factory=GuidanceFile)
+    controller: ControllerFile = Field(default_factory=ControllerFile)
+    surge: SurgeFile = Field(default_factory=SurgeFile)
+    timing: TimingFile = Field(default_factory=TimingFile)

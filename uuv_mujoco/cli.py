@@ -1,0 +1,282 @@
+"""`uuv-sim`: the command line, a thin layer over the Python API.
+
+Exit codes: 0 success; 1 the mission failed (contact, waypoint missed, time limit, no
+plan); 2 bad input (a one-line message, no traceback, nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import UserInputError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _default_scenario(name: str = "paper_mission") -> Path:
+    from .paths import scenarios_dir
+
+    return scenarios_dir() / f"{name}.toml"
+
+
+def _load(path: str | None, seed: int | None = None, controller: str | None = None):
+    from .scenario import load_scenario
+
+    sc = load_scenario(Path(path) if path else _default_scenario())
+    return sc.with_overrides(seed=seed, controller=controller)
+
+
+def _out(args: argparse.Namespace, default: str) -> Path:
+    from .outputs import prepare_out_dir
+
+    return prepare_out_dir(Path(args.out or default), args.force)
+
+
+def _progress(quiet: bool):
+    """A rich progress bar on a terminal; nothing otherwise."""
+    if quiet or not sys.stderr.isatty():
+        return None, None
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(
+        TextColumn("[bold]flying"), BarColumn(), TextColumn("{task.completed:.0f}/{task.total:.0f} s"),
+        TimeRemainingColumn(), transient=True,
+    )  # fmt: skip
+    task = bar.add_task("mission", total=1.0)
+
+    def update(t: float, limit: float) -> None:
+        bar.update(task, completed=t, total=limit)
+
+    return bar, update
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .mission import run_mission
+    from .mission_io import write_run
+
+    sc = _load(args.scenario, args.seed, args.controller)
+    out = _out(args, f"runs/{sc.name}")
+    bar, update = _progress(args.quiet)
+    if bar is not None:
+        bar.start()
+    try:
+        result = run_mission(sc, progress=update)
+    finally:
+        if bar is not None:
+            bar.stop()
+    write_run(out, result, plots=not args.no_plots)
+    if args.html:
+        from .viewer import write_html_recording
+
+        write_html_recording(result, sc, Path(args.html))
+    if not args.quiet:
+        _summary(result, out)
+    return EXIT_OK if result.success else EXIT_FAILED
+
+
+def _summary(result, out: Path) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    m = result.metrics
+    table = Table(title=f"{result.scenario.name} (seed {result.seed})", show_header=False)
+    rows = [
+        ("result", "SUCCESS" if result.success else f"FAILED: {m.get('failure')}"),
+        ("plan", f"{result.plan.status.name}, {len(result.plan.waypoints) - 2} intermediate "
+                 f"waypoints, {result.plan.cost:.1f} m"),
+    ]  # fmt: skip
+    if "waypoints_total" in m:
+        rows += [
+            ("waypoints reached", f"{len(m['waypoints_reached'])}/{m['waypoints_total']}"),
+            ("mission time", f"{m['mission_time']:.1f} s"),
+            ("path flown", f"{m['path_length_flown']:.1f} m"),
+            ("cross-track rms / max", f"{m['cross_track_rms']:.2f} / {m['cross_track_max']:.2f} m"),
+            ("min clearance", "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.2f} m"),
+            ("contacts", str(m["contacts"])),
+            ("torque saturation", f"{100 * m['torque_saturation_fraction']:.1f} % of steps"),
+        ]  # fmt: skip
+    rows += [("wall time", f"{m['wall_time_s']:.2f} s"), ("output", str(out))]
+    for k, v in rows:
+        table.add_row(k, v)
+    Console().print(table)
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from .mission_io import write_plan
+    from .routing import plan_route
+
+    sc = _load(args.scenario, args.seed)
+    out = _out(args, f"runs/{sc.name}-plan")
+    plan = plan_route(sc)
+    write_plan(out, plan)
+    if not args.quiet:
+        print(f"{plan.status.name}: {len(plan.waypoints)} waypoints, cost {plan.cost:.2f} m "
+              f"-> {out / 'plan.json'}")  # fmt: skip
+    return EXIT_OK if plan.status.name == "EXACT_SOLUTION" else EXIT_FAILED
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from .scene import export_scene
+
+    sc = _load(args.scenario)
+    out = _out(args, f"runs/{sc.name}-scene")
+    path = export_scene(sc, out)
+    if not args.quiet:
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_open_loop(args: argparse.Namespace) -> int:
+    from .openloop import TRAJECTORY_COLUMNS, read_inputs, run_open_loop
+    from .outputs import write_csv
+
+    times, inputs = read_inputs(Path(args.inputs))
+    if args.model == "reference" and args.dof != 5:
+        raise UserInputError("--model reference is the paper's 5-DOF model: use --dof 5")
+    out = _out(args, "runs/open-loop")
+    rows = run_open_loop(times, inputs, model=args.model, dof=args.dof)
+    write_csv(out / "trajectory.csv", TRAJECTORY_COLUMNS, rows)
+    if not args.quiet:
+        print(f"{len(rows)} rows -> {out / 'trajectory.csv'}")
+    return EXIT_OK
+
+
+def cmd_step_response(args: argparse.Namespace) -> int:
+    from . import step_response as sr
+    from .outputs import write_atomic, write_csv, write_json
+    from .plots import plot_step_responses
+
+    out = _out(args, "runs/step-response")
+    results = sr.run_experiment(dof=args.dof, surge_speed=args.surge_speed)
+    metrics = {k: v["metrics"] for k, v in results.items()}
+    write_json(out / "metrics.json", {**metrics, "claims": sr.claims(metrics),
+                                      "paper": sr.PAPER_TABLE2})  # fmt: skip
+    write_atomic(out / "table.md", sr.table_markdown(metrics, args.dof, args.surge_speed))
+    for name, v in results.items():
+        write_csv(out / f"trajectory_{name}.csv", sr.COLUMNS, v["rows"])
+    plot_step_responses(out, {k: v["rows"] for k, v in results.items()}, sr.COLUMNS)
+    if not args.quiet:
+        print((out / "table.md").read_text())
+    return EXIT_OK
+
+
+def cmd_tune_flc(args: argparse.Namespace) -> int:
+    from .tuning import tune_flc
+
+    out = Path(args.out)
+    if out.exists() and not args.force:
+        raise UserInputError(f"{out}: exists (use --force to overwrite)")
+    tune_flc(out, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed, quiet=args.quiet,
+             dof=args.dof)  # fmt: skip
+    return EXIT_OK
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import full_bench
+
+    figures = full_bench(quick=args.quick)
+    text = json.dumps(figures, indent=2)
+    print(text)
+    if args.json:
+        from .outputs import write_atomic
+
+        write_atomic(Path(args.json), text + "\n")
+    return EXIT_OK
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from .viewer import serve
+
+    target = Path(args.target) if args.target else _default_scenario()
+    if not target.exists():
+        raise UserInputError(f"{target}: no such scenario file or run directory")
+    serve(target, host=args.host, port=args.port)
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uuv-sim", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def common(sp: argparse.ArgumentParser, out: bool = True) -> None:
+        if out:
+            sp.add_argument("--out", help="output directory")
+            sp.add_argument("--force", action="store_true", help="write into a non-empty --out")
+        sp.add_argument("--quiet", action="store_true", help="print nothing on success")
+
+    r = sub.add_parser("run", help="plan and fly a mission (default: the paper's)")
+    r.add_argument("scenario", nargs="?", help="scenario TOML (default: bundled paper_mission)")
+    r.add_argument("--seed", type=int, help="planner seed (overrides the scenario's)")
+    r.add_argument("--controller", choices=("flc", "pd"))
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    r.add_argument("--html", help="also write a self-contained HTML recording")
+    common(r)
+    r.set_defaults(fn=cmd_run)
+
+    pl = sub.add_parser("plan", help="plan only: writes plan.json")
+    pl.add_argument("scenario")
+    pl.add_argument("--seed", type=int)
+    common(pl)
+    pl.set_defaults(fn=cmd_plan)
+
+    ex = sub.add_parser("export", help="write a standalone MJCF of a scenario")
+    ex.add_argument("scenario")
+    common(ex)
+    ex.set_defaults(fn=cmd_export)
+
+    ol = sub.add_parser("open-loop", help="run recorded inputs t,tau1,tau5,tau6 open loop")
+    ol.add_argument("inputs")
+    ol.add_argument("--model", choices=("mujoco", "reference"), default="mujoco")
+    ol.add_argument("--dof", type=int, choices=(5, 6), default=5)
+    common(ol)
+    ol.set_defaults(fn=cmd_open_loop)
+
+    st = sub.add_parser("step-response", help="the paper's FLC vs PD step response (Table 2)")
+    st.add_argument("--dof", type=int, choices=(5, 6), default=5)
+    st.add_argument("--surge-speed", type=float, default=0.0, help="m/s; 0 = surge off")
+    common(st)
+    st.set_defaults(fn=cmd_step_response)
+
+    tf = sub.add_parser("tune-flc", help="search the FLC input scaling on the MuJoCo vehicle")
+    tf.add_argument("--out", default="flc_tuned.json", help="parameter file to write")
+    tf.add_argument("--force", action="store_true")
+    tf.add_argument("--maxiter", type=int, default=20)
+    tf.add_argument("--popsize", type=int, default=8)
+    tf.add_argument("--seed", type=int, default=0)
+    tf.add_argument("--dof", type=int, choices=(5, 6), default=5)
+    tf.add_argument("--quiet", action="store_true")
+    tf.set_defaults(fn=cmd_tune_flc)
+
+    b = sub.add_parser("bench", help="throughput figures, side by side in one run")
+    b.add_argument("--json", help="also write the figures to this file")
+    b.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
+    b.set_defaults(fn=cmd_bench)
+
+    v = sub.add_parser("view", help="the browser viewer (viser)")
+    v.add_argument("target", nargs="?", help="scenario TOML or run directory")
+    v.add_argument("--host", default="127.0.0.1")
+    v.add_argument("--port", type=int, default=8080)
+    v.set_defaults(fn=cmd_view)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .scenario import ScenarioError
+
+    try:
+        return args.fn(args)
+    except (UserInputError, ScenarioError) as exc:
+        msg = " ".join(str(exc).split())
+        print(f"uuv-sim: error: {msg}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("uuv-sim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""The mission log: one preallocated float array, one row per control step."""
+
+from __future__ import annotations
+
+import numpy as np
+
+COLUMNS = (
+    "t", "x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r",
+    "tau1", "tau5", "tau6", "phi", "p", "psi_d", "theta_d", "waypoint", "cross_track",
+)  # fmt: skip
+INDEX = {name: i for i, name in enumerate(COLUMNS)}
+
+
+class MissionLog:
+    """Rows are written in place; ``data`` is a view of the rows written so far."""
+
+    def __init__(self, capacity: int):
+        self._buf = np.zeros((capacity, len(COLUMNS)))
+        self.n = 0
+
+    def append(self, row: tuple[float, ...]) -> None:
+        self._buf[self.n] = row
+        self.n += 1
+
+    @property
+    def data(self) -> np.ndarray:
+        return self._buf[: self.n]
+
+    def column(self, name: str) -> np.ndarray:
+        return self._buf[: self.n, INDEX[name]]
+
+    @property
+    def capacity(self) -> int:
+        return self._buf.shape[0]

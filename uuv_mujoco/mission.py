@@ -1,0 +1,199 @@
+"""The mission: scenario -> plan -> LOS guidance -> controllers -> MuJoCo -> log.
+
+The loop reads the state in the paper's frame, asks LOS for psi_d and theta_d, gets tau5
+and tau6 from the FLC or PD and tau1 from the surge loop, then steps the simulator for
+one control period. It stops at the final waypoint, at the time limit, or on divergence.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from control import LOSGuidance, SurgeController
+from planning import PlanStatus
+
+from . import metrics
+from .log import MissionLog
+from .routing import RoutePlan, plan_route
+from .scenario import Scenario
+from .scene import compose_spec
+from .simulator import SimulationDivergedError, Simulator
+
+
+@dataclass
+class MissionEvent:
+    time: float
+    kind: str  # "waypoint", "contact", "diverged", "time_limit", "done"
+    detail: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class MissionResult:
+    scenario: Scenario
+    seed: int
+    plan: RoutePlan
+    log: MissionLog | None
+    events: list[MissionEvent]
+    metrics: dict[str, Any]
+    geom_names: dict[int, str] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return bool(self.metrics.get("success"))
+
+    @property
+    def failure_reason(self) -> str | None:
+        return self.metrics.get("failure")
+
+
+ProgressFn = Callable[[float, float], None]
+
+
+def run_mission(
+    scenario: Scenario,
+    seed: int | None = None,
+    progress: ProgressFn | None = None,
+    plan: RoutePlan | None = None,
+) -> MissionResult:
+    """Plan (unless ``plan`` is given) and fly ``scenario``; never raises on a failed mission."""
+    wall0 = time.perf_counter()
+    seed = scenario.seed if seed is None else seed
+    plan = plan if plan is not None else plan_route(scenario, seed)
+    if plan.status is not PlanStatus.EXACT_SOLUTION:
+        m = {"success": False, "failure": f"no plan: {plan.status.name}"}
+        m["wall_time_s"] = time.perf_counter() - wall0
+        return MissionResult(scenario, seed, plan, None, [], m)
+    flight = Flight(scenario, plan)
+    events = flight.fly(progress)
+    m = metrics.mission_metrics(scenario, plan, flight.log, events, flight.ctrl_limits)
+    m["wall_time_s"] = time.perf_counter() - wall0
+    return MissionResult(scenario, seed, plan, flight.log, events, m, flight.geom_names)
+
+
+class Flight:
+    """One flight of a planned route; the viewer drives it step by step."""
+
+    def __init__(self, scenario: Scenario, plan: RoutePlan):
+        self.scenario = scenario
+        self.plan = plan
+        sc = scenario
+        spec = compose_spec(sc)
+        self.sim = Simulator(sc.vehicle_config(), sc.timing.control_dt, sc.current_ned, spec=spec)
+        self.dt = sc.timing.control_dt
+        self.ctrl_limits = tuple(float(x) for x in self.sim.ctrl_range[:, 1])
+        self.waypoints = np.asarray(plan.waypoints[1:], dtype=float)
+        model = self.sim.model
+        # Everything static that collides is an obstacle to the hull, the seabed included.
+        self.geom_names = {
+            i: model.geom(i).name or f"geom {i}"
+            for i in range(model.ngeom)
+            if model.geom_bodyid[i] == 0 and (model.geom_contype[i] or model.geom_conaffinity[i])
+        }
+        self.obstacle_geoms = set(self.geom_names)
+        n_max = int(math.ceil(sc.timing.time_limit / self.dt)) + 1
+        self.log = MissionLog(n_max + 1)
+        self.n_max = n_max
+        self.reset()
+
+    def reset(self) -> None:
+        sc = self.scenario
+        init = sc.vehicle.initial
+        start = np.asarray(sc.initial_position(), dtype=float)
+        psi = init.psi
+        if psi is None:  # head for the first waypoint
+            d = self.waypoints[0] - start
+            psi = math.atan2(d[1], d[0]) if math.hypot(d[0], d[1]) > 1e-9 else 0.0
+        self.sim.reset(start, theta=init.theta, psi=psi, body_velocity=(init.u, 0, 0, 0, 0, 0))
+        self.guidance = LOSGuidance(
+            self.waypoints,
+            acceptance_radius=sc.guidance.acceptance_radius,
+            mode=sc.guidance.mode,
+            lookahead=sc.guidance.lookahead,
+            switch_on_pass=sc.guidance.switch_on_pass,
+            start=tuple(start),
+        )
+        self.pitch_ctrl, self.yaw_ctrl = sc.controller.build()
+        lo, hi = self.sim.ctrl_range[0]
+        self.surge = SurgeController(
+            u_d=sc.surge.cruise_speed,
+            tau_min=float(lo),
+            tau_max=float(hi),
+            xu=self.sim.params.damping_linear[0],
+            xuu=self.sim.params.damping_quadratic[0],
+            **{k: v for k, v in (("kp", sc.surge.kp), ("ki", sc.surge.ki)) if v is not None},
+        )
+        self.log.n = 0
+        self.events: list[MissionEvent] = []
+        self.reached = 0
+        self.finished = False
+        self.outcome: str | None = None
+        self._contact_pairs: set[tuple[int, int]] = set()
+
+    def step(self) -> bool:
+        """One control step; False once the flight has ended."""
+        if self.finished:
+            return False
+        sim, dt = self.sim, self.dt
+        s = sim.state()
+        cmd = self.guidance.update((s.x, s.y, s.z))
+        if cmd.waypoint_index > self.reached or cmd.done:
+            for i in range(self.reached, len(self.waypoints) if cmd.done else cmd.waypoint_index):
+                self.events.append(MissionEvent(s.t, "waypoint", {"index": i}))
+            self.reached = len(self.waypoints) if cmd.done else cmd.waypoint_index
+        if cmd.done:
+            return self._finish(s.t, "done")
+        if self.log.n >= self.n_max:
+            return self._finish(s.t, "time_limit")
+        ct = math.cos(s.theta)
+        tau6 = self.yaw_ctrl(cmd.psi_d - s.psi, -s.r / ct)
+        tau5 = self.pitch_ctrl(cmd.theta_d - s.theta, -s.q)
+        tau1 = self.surge.update(s.u, dt)
+        self.log.append(
+            (s.t, s.x, s.y, s.z, s.theta, s.psi, s.u, s.v, s.w, s.q, s.r, tau1, tau5, tau6,
+             s.phi, s.p, cmd.psi_d, cmd.theta_d, cmd.waypoint_index, cmd.cross_track_error)
+        )  # fmt: skip
+        try:
+            sim.step(tau1, tau5, tau6)
+        except SimulationDivergedError as exc:
+            self.events.append(MissionEvent(sim.time, "diverged", {"message": str(exc)}))
+            return self._finish(sim.time, "diverged")
+        if sim.data.ncon:
+            self._record_contacts()
+        return True
+
+    def _record_contacts(self) -> None:
+        con = self.sim.data.contact
+        for i in range(self.sim.data.ncon):
+            pair = (int(con.geom1[i]), int(con.geom2[i]))
+            other = pair[0] if pair[0] in self.obstacle_geoms else pair[1]
+            if other not in self.obstacle_geoms or pair in self._contact_pairs:
+                continue
+            self._contact_pairs.add(pair)
+            self.events.append(
+                MissionEvent(self.sim.time, "contact", {"geom": self.geom_names[other]})
+            )
+
+    def _finish(self, t: float, outcome: str) -> bool:
+        self.finished = True
+        self.outcome = outcome
+        self.events.append(MissionEvent(t, outcome if outcome != "done" else "done"))
+        return False
+
+    def fly(self, progress: ProgressFn | None = None) -> list[MissionEvent]:
+        limit = self.scenario.timing.time_limit
+        every = max(1, int(1.0 / self.dt))
+        step = self.step
+        k = 0
+        while step():
+            k += 1
+            if progress is not None and k % every == 0:
+                progress(self.sim.time, limit)
+        if progress is not None:
+            progress(self.sim.time, limit)
+        return self.events

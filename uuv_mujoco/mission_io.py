@@ -1,0 +1,76 @@
+"""Writing a mission's run directory, and reading one back for replay."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .log import COLUMNS
+from .mission import MissionResult
+from .outputs import write_atomic, write_csv, write_json, write_npz
+from .routing import RoutePlan
+
+TRAJECTORY_CSV_COLUMNS = (
+    "t", "x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r",
+    "tau1", "tau5", "tau6", "psi_d", "theta_d", "waypoint", "phi", "p", "cross_track",
+)  # fmt: skip
+
+
+def write_plan(out: Path, plan: RoutePlan) -> None:
+    write_json(out / "plan.json", plan.to_json())
+
+
+def write_run(out: Path, result: MissionResult, plots: bool = True) -> list[Path]:
+    """Everything a run leaves behind; each file is written atomically."""
+    from .scene import export_scene
+
+    written = []
+    write_plan(out, result.plan)
+    written.append(out / "plan.json")
+    if result.log is not None:
+        data = result.log.data
+        cols = [COLUMNS.index(c) for c in TRAJECTORY_CSV_COLUMNS]
+        write_csv(out / "trajectory.csv", TRAJECTORY_CSV_COLUMNS, data[:, cols])
+        write_npz(
+            out / "trajectory.npz",
+            **{name: data[:, i] for i, name in enumerate(COLUMNS)},
+            tree_nodes=result.plan.tree_nodes,
+            tree_parents=result.plan.tree_parents,
+            waypoints=result.plan.waypoints,
+        )
+        written += [out / "trajectory.csv", out / "trajectory.npz"]
+    events = [{"time": e.time, "kind": e.kind, **e.detail} for e in result.events]
+    write_json(out / "events.json", events)
+    write_json(out / "metrics.json", {"scenario": result.scenario.name, "seed": result.seed,
+                                      **result.metrics})  # fmt: skip
+    written += [out / "events.json", out / "metrics.json"]
+    if result.scenario.source is not None:
+        write_atomic(out / "scenario.toml", Path(result.scenario.source).read_bytes())
+    written.append(export_scene(result.scenario, out))
+    if plots and result.log is not None:
+        from .plots import plot_mission
+
+        written += plot_mission(out / "plots", result.scenario, result.plan.waypoints,
+                                result.log.data)  # fmt: skip
+    return written
+
+
+def read_run(run_dir: Path) -> dict[str, Any]:
+    """A saved run: the log columns, plan and metrics (for replay in the viewer)."""
+    npz = np.load(run_dir / "trajectory.npz")
+    return {
+        "log": {k: npz[k] for k in COLUMNS if k in npz},
+        "tree_nodes": npz["tree_nodes"],
+        "tree_parents": npz["tree_parents"],
+        "waypoints": npz["waypoints"],
+        "plan": json.loads((run_dir / "plan.json").read_text()),
+        "metrics": json.loads((run_dir / "metrics.json").read_text()),
+    }
+
+
+def copy_file(src: Path, dst: Path) -> None:
+    shutil.copyfile(src, dst)
