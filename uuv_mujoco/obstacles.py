@@ -40,7 +40,6 @@ def _frozen(a: ArrayLike, dtype: type = np.float64) -> NDArray:
     return out
 
 
-
 @dataclass(frozen=True, eq=False)
 class Obstacle:
     """One static obstacle in NED metres (x north, y east, z down).
@@ -108,7 +107,9 @@ def load_mesh_file(path: Path, loc: str) -> trimesh.Trimesh:
 def _mesh_obstacle(
     index: int, spec: MeshFile, base_dir: Path, loc: str, warnings_out: list[str]
 ) -> Obstacle:
-    path = (base_dir / spec.file).resolve() if not Path(spec.file).is_absolute() else Path(spec.file)
+    path = (
+        (base_dir / spec.file).resolve() if not Path(spec.file).is_absolute() else Path(spec.file)
+    )
     mesh = load_mesh_file(path, f"{loc}.file")
     scale = np.broadcast_to(np.asarray(spec.scale, dtype=float), (3,))
     local = np.asarray(mesh.vertices, dtype=float) * scale

@@ -328,8 +328,12 @@ def _resolve(
         for i, o in enumerate(f.obstacles)
     ]
     if f.random_field is not None:
-        keep = [route.start, route.goal] + ([] if route.waypoints is None else list(route.waypoints))
-        records += obs.random_field(f.random_field, len(records), ws.bounds_min, ws.bounds_max, keep)
+        keep = [route.start, route.goal] + (
+            [] if route.waypoints is None else list(route.waypoints)
+        )
+        records += obs.random_field(
+            f.random_field, len(records), ws.bounds_min, ws.bounds_max, keep
+        )
 
     pl = f.planner
     planner = PlannerSettings(
@@ -394,8 +398,13 @@ def _controller(f: ScenarioFile, base_dir: Path) -> ControllerSettings:
             raise obs.ObstacleError(loc, f"file not found: {path}") from None
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise obs.ObstacleError(loc, f"cannot read {path}: {_one_line(str(exc))}") from None
-        if not (isinstance(tables, dict) and all(isinstance(tables.get(k), dict) for k in ("pitch", "yaw"))):
-            raise obs.ObstacleError(loc, f"{path} must be a JSON object with 'pitch' and 'yaw' tables")
+        if not (
+            isinstance(tables, dict)
+            and all(isinstance(tables.get(k), dict) for k in ("pitch", "yaw"))
+        ):
+            raise obs.ObstacleError(
+                loc, f"{path} must be a JSON object with 'pitch' and 'yaw' tables"
+            )
         base = {"pitch": tables["pitch"], "yaw": tables["yaw"]}
         base_loc = loc
     else:
@@ -538,7 +547,9 @@ def _format_error(err: Mapping[str, Any]) -> str:
     if kind == "finite_number":
         return f"must be a finite number, got {_short(value)}"
     if kind in _TYPE_NAMES:
-        return f"wrong type: expected {_TYPE_NAMES[kind]}, got {type(value).__name__} {_short(value)}"
+        return (
+            f"wrong type: expected {_TYPE_NAMES[kind]}, got {type(value).__name__} {_short(value)}"
+        )
     if kind == "literal_error":
         return f"must be {ctx.get('expected', '?')}, got {_short(value)}"
     if kind in ("too_short", "too_long"):
@@ -560,7 +571,7 @@ def _format_validation(exc: ValidationError) -> str:
     err = min(errors, key=lambda e: (e["type"] in _TYPE_NAMES, -len(e["loc"])))
     path = _loc_path(tuple(err["loc"]))
     msg = _format_error(err)
-    if ": " in msg and kind_is_value_error(err):
+    if ": " in msg and err["type"] == "value_error":
         # Validators name their sub-field first ("overrides.x: ..."): join it onto the path.
         sub, _, rest = msg.partition(": ")
         if re.fullmatch(r"[\w.\[\]]+", sub):
@@ -568,7 +579,3 @@ def _format_validation(exc: ValidationError) -> str:
     extra = len({_loc_path(tuple(e["loc"])) for e in errors}) - 1
     more = f" (and {extra} more)" if extra > 0 else ""
     return _one_line(f"{path}: {msg}{more}" if path else f"{msg}{more}")
-
-
-def kind_is_value_error(err: Mapping[str, Any]) -> bool:
-    return err["type"] == "value_error"

@@ -247,9 +247,7 @@ class ScenarioFile(_Model):
     current: CurrentFile = Field(default_factory=CurrentFile)
     workspace: WorkspaceFile
     route: RouteFile
-    obstacles: Annotated[list[ObstacleFile], Field(max_length=10_000)] = Field(
-        default_factory=list
-    )
+    obstacles: Annotated[list[ObstacleFile], Field(max_length=10_000)] = Field(default_factory=list)
     random_field: RandomFieldFile | None = None
     planner: PlannerFile = Field(default_factory=PlannerFile)
     guidance: GuidanceFile = Field(default_factory=GuidanceFile)

@@ -53,9 +53,13 @@ def geom_obstacle_ids(model: mujoco.MjModel) -> NDArray[np.int64]:
     return out
 
 
-def obstacle_contacts(model: mujoco.MjModel, data: mujoco.MjData, ids: NDArray[np.int64]) -> list[int]:
+def obstacle_contacts(
+    model: mujoco.MjModel, data: mujoco.MjData, ids: NDArray[np.int64]
+) -> list[int]:
     """Obstacle indices touched by any active contact in ``data`` (sorted, unique)."""
-    hit = {int(ids[g]) for c in data.contact[: data.ncon] for g in (c.geom1, c.geom2) if ids[g] >= 0}
+    hit = {
+        int(ids[g]) for c in data.contact[: data.ncon] for g in (c.geom1, c.geom2) if ids[g] >= 0
+    }
     return sorted(hit)
 
 
@@ -169,8 +173,12 @@ def export_scene(scenario: Scenario, out_dir: str | Path, dof: int = 5) -> Path:
             m.file = Path(m.file).name
     spec = compose_spec(scenario, mesh_dir=assets, spec=spec)
     config = scenario.vehicle_config()
-    config = VehicleConfig(dof, config.physics_dt, config.integrator, config.restoring, config.overrides)  # type: ignore[arg-type]
+    config = VehicleConfig(
+        dof, config.physics_dt, config.integrator, config.restoring, config.overrides
+    )
     configure_spec(spec, config)
+    # Resolve every mesh file from out_dir/assets, the layout the written XML will have.
+    spec.modelfiledir = str(out.resolve()) + "/"
     spec.meshdir = "assets"
     spec.compile()  # to_xml needs a compiled spec; also proves it loads
     xml = out / "scene.xml"

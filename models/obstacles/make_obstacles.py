@@ -45,9 +45,7 @@ def _rect_ray(cy: float, cz: float, hy: float, hz: float, ang: float) -> tuple[f
             t = (lim - c) / d
             if t > 0:
                 ts.append(t)
-    t = min(
-        t for t in ts if abs(cy + t * dy) <= hy + 1e-9 and abs(cz + t * dz) <= hz + 1e-9
-    )
+    t = min(t for t in ts if abs(cy + t * dy) <= hy + 1e-9 and abs(cz + t * dz) <= hz + 1e-9)
     return cy + t * dy, cz + t * dz
 
 
@@ -67,7 +65,9 @@ def tunnel_wall(
                for sy, sz in ((1, 1), (-1, 1), (-1, -1), (1, -1))]  # fmt: skip
     angles = sorted(set(base) | set(corners))
     n = len(angles)
-    inner = [(hole_y + hole_radius * math.cos(a), hole_z + hole_radius * math.sin(a)) for a in angles]
+    inner = [
+        (hole_y + hole_radius * math.cos(a), hole_z + hole_radius * math.sin(a)) for a in angles
+    ]
     outer = [_rect_ray(hole_y, hole_z, hy, hz, a) for a in angles]
     x0, x1 = -thickness / 2, thickness / 2
     # Vertex blocks: inner front, outer front, inner back, outer back.

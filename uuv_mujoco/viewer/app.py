@@ -99,6 +99,7 @@ class ViewerApp:
             self.runner = SimRunner(scenario, speed=speed, playing=playing)
             self.source = self.runner
         self.scenario = scenario
+        self._speed = float(np.clip(speed, SPEED_MIN, SPEED_MAX))
         check_port_free(host, port)
         self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         bound = self.server.get_port()
@@ -115,7 +116,9 @@ class ViewerApp:
         self._build_scene()
         self._build_gui()
         self.server.on_client_connect(self._on_connect)
-        self._render_thread = threading.Thread(target=self._render_loop, name="uuv-render", daemon=True)
+        self._render_thread = threading.Thread(
+            target=self._render_loop, name="uuv-render", daemon=True
+        )
         self.source.start()
         self._render_thread.start()
 
@@ -168,7 +171,7 @@ class ViewerApp:
             self.play_btn = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
             self.step_btn = gui.add_button("Step", icon=viser.Icon.PLAYER_TRACK_NEXT)
             self.reset_btn = gui.add_button("Reset", icon=viser.Icon.REFRESH)
-            speed = self._speed_label(self.source_speed())
+            speed = self._speed_label(self._speed)
             self.speed_dd = gui.add_dropdown("Speed ×", SPEEDS, initial_value=speed)
             if self.replay is not None:
                 self.time_slider = gui.add_slider(
@@ -224,9 +227,6 @@ class ViewerApp:
             data, tuple(series), title=title, height=150,
             scales={"x": {"time": False, "auto": True}},
         )  # fmt: skip
-
-    def source_speed(self) -> float:
-        return self.source.snapshot and getattr(self.source, "req", None) and self.source.req.speed or 10.0  # type: ignore[attr-defined]
 
     @staticmethod
     def _speed_label(speed: float) -> str:
@@ -326,8 +326,7 @@ class ViewerApp:
             f"**t** {snap.t:7.2f} s &nbsp; **u** {snap.u:5.2f} m/s &nbsp; **depth** {depth:6.2f} m  \n"
             f"**waypoint** {min(snap.waypoint + 1, n_wp)}/{n_wp} &nbsp; "
             f"**cross-track** {snap.cross_track:6.2f} m  \n"
-            f"**status** {snap.status}"
-            + (f" — {snap.message}" if snap.message else "")
+            f"**status** {snap.status}" + (f" — {snap.message}" if snap.message else "")
         )
         if self.telemetry.content != text:
             self.telemetry.content = text

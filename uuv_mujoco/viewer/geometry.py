@@ -38,7 +38,9 @@ def obstacle_mesh(ob: Obstacle) -> MeshPose:
     elif ob.kind == "cylinder":
         m = trimesh.creation.cylinder(radius=float(ob.radius), height=float(ob.length), sections=32)
     elif ob.kind == "capsule":
-        m = trimesh.creation.capsule(height=float(ob.length), radius=float(ob.radius), count=[24, 24])
+        m = trimesh.creation.capsule(
+            height=float(ob.length), radius=float(ob.radius), count=[24, 24]
+        )
     else:
         # Mesh vertices are already NED world coordinates; convert and place at the origin.
         assert ob.vertices is not None and ob.faces is not None

@@ -38,7 +38,11 @@ class MissionScene:
             "/hull", hull.vertices, hull.faces, color=HULL_RGB, flat_shading=False
         )
         self.los = scene.add_line_segments(
-            "/los", np.zeros((1, 2, 3), np.float32), LOS_RGB, thickness=0.06
+            "/los",
+            np.zeros((1, 2, 3), np.float32),
+            LOS_RGB,
+            thickness=2.0,
+            thickness_units="screen",
         )
         self.tree: viser.LineSegmentsHandle | None = None
         self.show_tree = False
@@ -106,12 +110,13 @@ class MissionScene:
             return
         wps = frames.ned_positions_to_viewer(plan.waypoints)
         add(s.add_line_segments(
-            "/plan/path", geometry.polyline_segments(plan.waypoints), PATH_RGB, thickness=0.15
+            "/plan/path", geometry.polyline_segments(plan.waypoints), PATH_RGB, thickness=3.0,
+            thickness_units="screen",
         ))  # fmt: skip
         if len(plan.raw_path) > 1:
             add(s.add_line_segments(
                 "/plan/raw_path", geometry.polyline_segments(plan.raw_path), RAW_RGB,
-                thickness=0.05,
+                thickness=1.0, thickness_units="screen",
             ))  # fmt: skip
         for i, p in enumerate(wps[1:], start=1):
             add(s.add_icosphere(f"/plan/wp/{i}", radius=0.45, color=(30, 170, 60), position=p))
@@ -119,7 +124,12 @@ class MissionScene:
         seg = geometry.tree_segments(plan.tree_nodes, plan.tree_parents)
         if len(seg):
             self.tree = s.add_line_segments(
-                "/plan/tree", seg, TREE_RGB, thickness=0.04, visible=self.show_tree
+                "/plan/tree",
+                seg,
+                TREE_RGB,
+                thickness=1.0,
+                thickness_units="screen",
+                visible=self.show_tree,
             )
             add(self.tree)
 
@@ -171,7 +181,13 @@ class MissionScene:
                 self._trail_nodes[k].points = seg
             else:
                 self._trail_nodes.append(
-                    self.scene.add_line_segments(f"/trail/{k}", seg, TRAIL_RGB, thickness=0.12)
+                    self.scene.add_line_segments(
+                        f"/trail/{k}",
+                        seg,
+                        TRAIL_RGB,
+                        thickness=3.5,
+                        thickness_units="screen",
+                    )
                 )
             k += 1
         self._trail_points = n

@@ -12,12 +12,15 @@ that OMPL's discrete check steps over, and how far that check lets clearance fal
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
+import os
 import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,7 +39,7 @@ OMPL_PLANNERS = ("RRT", "RRTstar", "InformedRRTstar")
 
 def have_ompl() -> bool:
     try:
-        import ompl.base  # noqa: F401
+        import ompl.base
         import ompl.geometric  # noqa: F401
     except Exception:
         return False
@@ -50,7 +53,7 @@ def default_range() -> float:
 def min_clearance(problem: PlanningProblem, path: np.ndarray, step: float = 0.01) -> float:
     """Smallest obstacle distance from the vehicle centre along a path, densely sampled."""
     pts = [path[:1]]
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    for a, b in itertools.pairwise(path):
         n = max(2, math.ceil(float(np.linalg.norm(b - a)) / step) + 1)
         pts.append(a + np.linspace(0, 1, n)[1:, None] * (b - a))
     return float(problem.world.distances(np.concatenate(pts)).min())
@@ -144,7 +147,10 @@ def run_ompl(name: str, seed: int, budget: float) -> dict[str, Any]:
 
 def run_ompl_subprocess(name: str, seed: int, budget: float) -> dict[str, Any]:
     cmd = [sys.executable, "-m", "planning.bench", "--_worker", f"{name},{seed},{budget}"]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=budget * 10 + 120)
+    # Make this checkout importable in the child even when the package is not installed.
+    root = str(Path(__file__).resolve().parent.parent)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([root, os.environ.get("PYTHONPATH", "")]))
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=budget * 10 + 120, env=env)
     lines = [ln for ln in done.stdout.splitlines() if ln.startswith("{")]
     if done.returncode != 0 or not lines:
         return {"solved": False, "error": (done.stderr or done.stdout)[-400:]}
@@ -173,7 +179,9 @@ def thin_wall(use_ompl: bool) -> dict[str, Any]:
         "wall_thickness": t,
         "resolution": delta,
         "edge": [a.tolist(), b.tolist()],
-        "samples_clear": bool(all(problem.is_state_valid(a + f * (b - a)) for f in (0, 1 / 3, 2 / 3, 1))),
+        "samples_clear": bool(
+            all(problem.is_state_valid(a + f * (b - a)) for f in (0, 1 / 3, 2 / 3, 1))
+        ),
         "discrete_check_passes": discrete_motion_ok(problem, a, b, delta),
         "ours_passes": problem.is_motion_valid(a, b),
         "ours_reason": problem.explain_invalid_motion(a, b),
@@ -276,7 +284,9 @@ def table(planners: dict[str, dict[str, dict[str, Any]]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m planning.bench", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(
+        prog="python -m planning.bench", description=__doc__.split("\n")[0]
+    )
     ap.add_argument("--json", help="write results to this file")
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--budgets", default="0.5,2,5", help="comma-separated seconds")

@@ -38,7 +38,7 @@ def icosphere(subdivisions: int = 2) -> tuple[FloatArray, NDArray[np.int64]]:
     for _ in range(subdivisions):
         cache: dict[tuple[int, int], int] = {}
 
-        def mid(i: int, j: int) -> int:
+        def mid(i: int, j: int, cache: dict[tuple[int, int], int] = cache) -> int:
             key = (min(i, j), max(i, j))
             if key not in cache:
                 m = verts[i] + verts[j]

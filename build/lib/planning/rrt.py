@@ -17,9 +17,7 @@ class RRT(Planner):
 
     name = "rrt"
 
-    def solve(
-        self, problem: PlanningProblem, rng: np.random.Generator | None = None
-    ) -> PlanResult:
+    def solve(self, problem: PlanningProblem, rng: np.random.Generator | None = None) -> PlanResult:
         rng = rng if rng is not None else np.random.default_rng(0)
         t0 = time.perf_counter()
         checker = problem.checker

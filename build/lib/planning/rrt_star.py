@@ -39,9 +39,7 @@ class RRTStar(Planner):
         # k nearest are mostly shallow, i.e. flyable, connections.
         self.depth_weight = depth_weight
 
-    def solve(
-        self, problem: PlanningProblem, rng: np.random.Generator | None = None
-    ) -> PlanResult:
+    def solve(self, problem: PlanningProblem, rng: np.random.Generator | None = None) -> PlanResult:
         rng = rng if rng is not None else np.random.default_rng(0)
         t0 = time.perf_counter()
         checker = problem.checker

@@ -9,6 +9,8 @@ vertex never lengthens the path (triangle inequality).
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -80,11 +82,7 @@ class _Simplifier:
             t1, t2 = self.rng.random(2)
             a = P[s1] + t1 * (P[s1 + 1] - P[s1])
             b = P[s2] + t2 * (P[s2 + 1] - P[s2])
-            old = (
-                _seg_len(a, P[s1 + 1])
-                + _length(P[s1 + 1 : s2 + 1])
-                + _seg_len(P[s2], b)
-            )
+            old = _seg_len(a, P[s1 + 1]) + _length(P[s1 + 1 : s2 + 1]) + _seg_len(P[s2], b)
             if _seg_len(a, b) >= old - _EPS:
                 continue
             if not self.long_enough((P[s1], a), (a, b), (b, P[s2 + 1])):
@@ -124,7 +122,9 @@ class _Simplifier:
         return P
 
     def perturb(
-        self, P: list[FloatArray], scales: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03, 0.01),
+        self,
+        P: list[FloatArray],
+        scales: tuple[float, ...] = (1.0, 0.3, 0.1, 0.03, 0.01),
         tries: int = 12,
     ) -> list[FloatArray]:
         """Random local moves of interior vertices (OMPL's perturbPath), shrinking the step.
@@ -144,7 +144,7 @@ class _Simplifier:
 
     def subdivide(self, P: list[FloatArray], min_len: float) -> list[FloatArray]:
         out = [P[0]]
-        for a, b in zip(P[:-1], P[1:], strict=True):
+        for a, b in itertools.pairwise(P):
             if _seg_len(a, b) > max(min_len, 1e-6):
                 out.append((a + b) / 2)
             out.append(b)
@@ -175,7 +175,7 @@ class _Simplifier:
                         del P[k]
                         changed = True
                         break
-                if not changed and 0 < i and i + 1 < len(P) - 1:
+                if not changed and i > 0 and i + 1 < len(P) - 1:
                     changed = self._merge(P, i)
                 if changed:
                     break
@@ -215,8 +215,8 @@ def simplify_path(
         P = s.reduce_vertices(P)
         P = s.tighten(s.perturb(P))
         L = _length(P)
-        if L > best - 1e-4:
-            if L <= best:
+        if best - 1e-4 < L:
+            if best >= L:
                 best, best_P = L, list(P)
             break
         best, best_P = L, list(P)

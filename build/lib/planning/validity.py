@@ -19,7 +19,9 @@ from planning.world import World, winding_numbers
 FloatArray = NDArray[np.float64]
 
 
-def _stop_at_first(o1: fcl.CollisionObject, o2: fcl.CollisionObject, cdata: fcl.CollisionData) -> bool:
+def _stop_at_first(
+    o1: fcl.CollisionObject, o2: fcl.CollisionObject, cdata: fcl.CollisionData
+) -> bool:
     # The default fcl callback keeps going after a hit when contacts are off; we only need yes/no.
     if cdata.done:
         return True
@@ -166,7 +168,9 @@ class ValidityChecker:
                     f"[{self._lo[i]:.3f}, {self._hi[i]:.3f}]"
                 )
         if q[2] < self._lo[2]:
-            return f"outside bounds: depth {q[2]:.3f} m shallower than minimum depth {self._lo[2]:.3f}"
+            return (
+                f"outside bounds: depth {q[2]:.3f} m shallower than minimum depth {self._lo[2]:.3f}"
+            )
         if q[2] > self._hi[2]:
             return f"outside bounds: depth {q[2]:.3f} m below seabed depth {self._hi[2]:.3f}"
         self._sphere.setTranslation(q)

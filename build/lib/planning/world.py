@@ -66,7 +66,9 @@ def _is_closed(faces: NDArray[np.int64]) -> bool:
     return bool(np.all(counts == 2))
 
 
-def winding_numbers(vertices: FloatArray, faces: NDArray[np.int64], points: FloatArray) -> FloatArray:
+def winding_numbers(
+    vertices: FloatArray, faces: NDArray[np.int64], points: FloatArray
+) -> FloatArray:
     """Generalised winding number of a triangle mesh at each point (van Oosterom-Strackee).
 
     ~1 inside a closed, consistently oriented mesh, ~0 outside; orientation-agnostic when
@@ -162,7 +164,9 @@ class World:
         r, L = _positive(radius, "radius"), _positive(length, "length")
         R = _rot(rotation)
         half = np.abs(R[:, 2]) * L / 2 + r
-        return self._add("capsule", fcl.Capsule(r, L), c, R, half, params={"radius": r, "length": L})
+        return self._add(
+            "capsule", fcl.Capsule(r, L), c, R, half, params={"radius": r, "length": L}
+        )
 
     def add_mesh(self, vertices: ArrayLike, faces: ArrayLike) -> int:
         V = np.ascontiguousarray(vertices, dtype=float)

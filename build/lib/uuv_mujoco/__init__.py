@@ -1,0 +1,39 @@
+"""uuv-mujoco: the paper's UUV on MuJoCo, with planning, LOS guidance and fuzzy/PD control.
+
+Scripted runs::
+
+    from uuv_mujoco import load_scenario, run_mission
+    result = run_mission(load_scenario("models/scenarios/paper_mission.toml"), seed=7)
+    print(result.metrics["success"], result.log.column("x")[-1])
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+__all__ = ["MissionResult", "Scenario", "Simulator", "VehicleConfig", "load_scenario",
+           "run_mission"]  # fmt: skip
+
+if TYPE_CHECKING:
+    from .mission import MissionResult, run_mission
+    from .model import VehicleConfig
+    from .scenario import Scenario, load_scenario
+    from .simulator import Simulator
+
+_LAZY = {
+    "load_scenario": "scenario",
+    "Scenario": "scenario",
+    "run_mission": "mission",
+    "MissionResult": "mission",
+    "Simulator": "simulator",
+    "VehicleConfig": "model",
+}
+
+
+def __getattr__(name: str) -> Any:
+    # Lazy, so `uuv-sim --help` and the frames module stay quick to import.
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(name)

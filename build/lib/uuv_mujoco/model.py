@@ -139,4 +139,6 @@ def build_vehicle(config: VehicleConfig, spec: mujoco.MjSpec | None = None):
         dof0 = model.jnt_dofadr[model.joint("root").id]
         model.dof_armature[dof0 : dof0 + 3] = min(params.added_mass[:3])
         model.dof_armature[dof0 + 3 : dof0 + 6] = 0.0
+        # MuJoCo 4 caches inertia-derived constants at compile time: recompute them.
+        mujoco.mj_setConst(model, mujoco.MjData(model))
     return model, params

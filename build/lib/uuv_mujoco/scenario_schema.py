@@ -39,7 +39,7 @@ class _Model(BaseModel):
 
 def _ordered(r: list[float], what: str) -> None:
     if not r[0] < r[1]:
-        raise ValueError(f"{what} must be [min, max] with min < max, got {r}")
+        raise ValueError(f"{what}: must be [min, max] with min < max, got {r}")
 
 
 class InitialFile(_Model):
@@ -93,7 +93,7 @@ class RouteFile(_Model):
     def _check(self) -> RouteFile:
         if self.waypoints is not None:
             if self.start is not None or self.goal is not None:
-                raise ValueError("give either start and goal, or waypoints, not both")
+                raise ValueError("waypoints: give either start and goal, or waypoints, not both")
         elif self.start is None or self.goal is None:
             raise ValueError("needs start and goal (to plan), or waypoints (no planning)")
         return self
@@ -131,6 +131,8 @@ class MeshFile(_ObstacleBase):
     type: Literal["mesh"]
     file: Annotated[str, Field(min_length=1)]
     scale: Positive | PosVec3 = 1.0
+    # coacd concavity threshold (relative to the mesh size): lower follows the surface closer.
+    convex_threshold: Annotated[float, Field(allow_inf_nan=False, ge=0.005, le=1)] = 0.05
 
 
 ObstacleFile = Annotated[
@@ -159,7 +161,7 @@ class RandomFieldFile(_Model):
         for key in ("radius", "box_size"):
             r = getattr(self, key)
             if not r[0] <= r[1]:
-                raise ValueError(f"{key} must be [min, max] with min <= max, got {r}")
+                raise ValueError(f"{key}: must be [min, max] with min <= max, got {r}")
         return self
 
 
@@ -224,16 +226,16 @@ class TimingFile(_Model):
     def _check(self) -> TimingFile:
         if self.physics_dt > self.control_dt:
             raise ValueError(
-                f"physics_dt {self.physics_dt} must be <= control_dt {self.control_dt}"
+                f"physics_dt: must be <= control_dt = {self.control_dt}, got {self.physics_dt}"
             )
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise ValueError(
-                f"control_dt {self.control_dt} must be a whole multiple of "
-                f"physics_dt {self.physics_dt}"
+                f"control_dt: must be a whole multiple of physics_dt = {self.physics_dt}, "
+                f"got {self.control_dt}"
             )
         if self.time_limit / self.control_dt > 1e8:
-            raise ValueError("time_limit / control_dt is over 1e8 steps")
+            raise ValueError("time_limit: more than 1e8 control steps")
         return self
 
 
@@ -245,9 +247,7 @@ class ScenarioFile(_Model):
     current: CurrentFile = Field(default_factory=CurrentFile)
     workspace: WorkspaceFile
     route: RouteFile
-    obstacles: Annotated[list[ObstacleFile], Field(max_length=10_000)] = Field(
-        default_factory=list
-    )
+    obstacles: Annotated[list[ObstacleFile], Field(max_length=10_000)] = Field(default_factory=list)
     random_field: RandomFieldFile | None = None
     planner: PlannerFile = Field(default_factory=PlannerFile)
     guidance: GuidanceFile = Field(default_factory=GuidanceFile)
