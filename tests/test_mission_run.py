@@ -71,17 +71,53 @@ def _wall_scenario(tmp_path: Path) -> Path:
 def test_cli_run_writes_the_run_directory(tmp_path: Path) -> None:
     out = tmp_path / "run"
     assert main(["run", "--out", str(out), "--quiet"]) == 0
-    for name in ("trajectory.csv", "trajectory.npz", "plan.json", "metrics.json", "scene.xml",
-                 "events.json", "plots/route_3d.png", "plots/angles.png",
-                 "plots/rates_torques.png"):  # fmt: skip
+    for name in (
+        "trajectory.csv",
+        "trajectory.npz",
+        "plan.json",
+        "metrics.json",
+        "scene.xml",
+        "events.json",
+        "plots/route_3d.png",
+        "plots/angles.png",
+        "plots/rates_torques.png",
+    ):
         assert (out / name).is_file(), name
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
-    need = "t,x,y,z,theta,psi,u,v,w,q,r,tau1,tau5,tau6,psi_d,theta_d,waypoint".split(",")
+    need = [
+        "t",
+        "x",
+        "y",
+        "z",
+        "theta",
+        "psi",
+        "u",
+        "v",
+        "w",
+        "q",
+        "r",
+        "tau1",
+        "tau5",
+        "tau6",
+        "psi_d",
+        "theta_d",
+        "waypoint",
+    ]
     assert set(need) <= set(header)
     metrics = json.loads((out / "metrics.json").read_text())
-    for key in ("success", "waypoints_total", "waypoints_reached", "mission_time",
-                "path_length_flown", "cross_track_rms", "cross_track_max", "min_clearance",
-                "contacts", "torque_saturation_fraction", "wall_time_s"):  # fmt: skip
+    for key in (
+        "success",
+        "waypoints_total",
+        "waypoints_reached",
+        "mission_time",
+        "path_length_flown",
+        "cross_track_rms",
+        "cross_track_max",
+        "min_clearance",
+        "contacts",
+        "torque_saturation_fraction",
+        "wall_time_s",
+    ):
         assert key in metrics, key
     plan = json.loads((out / "plan.json").read_text())
     assert plan["status"] == "EXACT_SOLUTION" and plan["tree_size"] > 0
@@ -91,10 +127,11 @@ def test_cli_run_writes_the_run_directory(tmp_path: Path) -> None:
     assert (out / "trajectory.csv").read_bytes() == before
     # The exported scene loads and steps in plain MuJoCo.
     code = (
-        "import mujoco; m = mujoco.MjModel.from_xml_path(%r); d = mujoco.MjData(m)\n"
-        "mujoco.mj_step(m, d, 100)\nassert not any(w.number for w in d.warning)" % str(
-            out / "scene.xml")
-    )  # fmt: skip
+        "import mujoco; m = mujoco.MjModel.from_xml_path({!r}); d = mujoco.MjData(m)\n"
+        "mujoco.mj_step(m, d, 100)\nassert not any(w.number for w in d.warning)".format(
+            str(out / "scene.xml")
+        )
+    )
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
 
 
@@ -120,8 +157,9 @@ def test_bad_scenario_exits_2_and_writes_nothing(tmp_path: Path, capsys) -> None
 def test_console_script_bad_input_has_no_traceback(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "uuv_mujoco.cli", "plan", str(tmp_path / "nope.toml")],
-        capture_output=True, text=True,
-    )  # fmt: skip
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
 

@@ -67,10 +67,20 @@ def test_models_are_found_after_a_non_editable_install(tmp_path: Path) -> None:
     """pip install . (a real wheel build), then load the models from the installed copy."""
     site = tmp_path / "site"
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),
-         str(ROOT)],
-        check=True, cwd=tmp_path,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--no-deps",
+            "--target",
+            str(site),
+            str(ROOT),
+        ],
+        check=True,
+        cwd=tmp_path,
+    )
     code = (
         "import sys\n"
         f"sys.path = [{str(site)!r}] + [p for p in sys.path if p not in ('', {str(ROOT)!r})]\n"

@@ -17,12 +17,22 @@ def test_step_response_command_writes_table_metrics_and_plots(tmp_path: Path) ->
     for name in ("flc", "flc_literal", "pd"):
         for angle in ("psi", "theta"):
             assert set(metrics[name][angle]) == {
-                "mse", "steady_state_error", "overshoot", "response_time"}  # fmt: skip
-    for f in ("table.md", "trajectory_flc.csv", "trajectory_pd.csv", "step_psi.png",
-              "step_theta.png"):  # fmt: skip
+                "mse",
+                "steady_state_error",
+                "overshoot",
+                "response_time",
+            }
+    for f in (
+        "table.md",
+        "trajectory_flc.csv",
+        "trajectory_pd.csv",
+        "step_psi.png",
+        "step_theta.png",
+    ):
         assert (out / f).is_file(), f
     assert "1e-10" in (out / "table.md").read_text() or "1e-10" in (
-        out / "table.md").read_text().replace("1e-10", "1e-10")  # fmt: skip
+        out / "table.md"
+    ).read_text().replace("1e-10", "1e-10")
 
 
 def test_the_papers_claims_on_our_vehicle() -> None:

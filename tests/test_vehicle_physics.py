@@ -152,9 +152,11 @@ def test_current_carries_an_unpowered_vehicle_along() -> None:
 
 
 def test_divergence_raises_a_clear_error() -> None:
-    with Simulator(VehicleConfig(dof=5)) as sim:
-        with pytest.raises(SimulationDivergedError, match="BADCTRL"):
-            sim.step(float("nan"), 0, 0)
+    with (
+        Simulator(VehicleConfig(dof=5)) as sim,
+        pytest.raises(SimulationDivergedError, match="BADCTRL"),
+    ):
+        sim.step(float("nan"), 0, 0)
     # Explicit Euler with a huge step on a fast spin blows up: caught at once.
     with Simulator(VehicleConfig(dof=5, integrator="Euler", physics_dt=0.5), 0.5) as sim:
         sim.reset((0, 0, 5), body_velocity=(50, 0, 0, 0, 30, 30))

@@ -61,9 +61,7 @@ def vehicle_runner(sim: Simulator, seconds: float) -> Callable[[], float]:
     return run
 
 
-def side_by_side(
-    runners: dict[str, Callable[[], float]], rounds: int = 5
-) -> dict[str, float]:
+def side_by_side(runners: dict[str, Callable[[], float]], rounds: int = 5) -> dict[str, float]:
     """Median real-time factor of each runner, interleaved round by round."""
     rates: dict[str, list[float]] = {k: [] for k in runners}
     for _ in range(rounds):
@@ -130,8 +128,9 @@ def mission_bench(rounds: int = 3) -> dict[str, float]:
 def full_bench(quick: bool = False) -> dict[str, object]:
     from control.fuzzy import benchmark_eval_us
 
-    figures: dict[str, object] = vehicle_bench(seconds=5.0 if quick else 20.0,
-                                               rounds=3 if quick else 5)  # fmt: skip
+    figures: dict[str, object] = vehicle_bench(
+        seconds=5.0 if quick else 20.0, rounds=3 if quick else 5
+    )
     figures["flc_eval_us"] = benchmark_eval_us(20_000 if quick else 200_000)
     figures.update(mission_bench(rounds=2 if quick else 3))
     return figures

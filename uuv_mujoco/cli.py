@@ -42,9 +42,12 @@ def _progress(quiet: bool):
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     bar = Progress(
-        TextColumn("[bold]flying"), BarColumn(), TextColumn("{task.completed:.0f}/{task.total:.0f} s"),
-        TimeRemainingColumn(), transient=True,
-    )  # fmt: skip
+        TextColumn("[bold]flying"),
+        BarColumn(),
+        TextColumn("{task.completed:.0f}/{task.total:.0f} s"),
+        TimeRemainingColumn(),
+        transient=True,
+    )
     task = bar.add_task("mission", total=1.0)
 
     def update(t: float, limit: float) -> None:
@@ -85,19 +88,25 @@ def _summary(result, out: Path) -> None:
     table = Table(title=f"{result.scenario.name} (seed {result.seed})", show_header=False)
     rows = [
         ("result", "SUCCESS" if result.success else f"FAILED: {m.get('failure')}"),
-        ("plan", f"{result.plan.status.name}, {len(result.plan.waypoints) - 2} intermediate "
-                 f"waypoints, {result.plan.cost:.1f} m"),
-    ]  # fmt: skip
+        (
+            "plan",
+            f"{result.plan.status.name}, {len(result.plan.waypoints) - 2} intermediate "
+            f"waypoints, {result.plan.cost:.1f} m",
+        ),
+    ]
     if "waypoints_total" in m:
         rows += [
             ("waypoints reached", f"{len(m['waypoints_reached'])}/{m['waypoints_total']}"),
             ("mission time", f"{m['mission_time']:.1f} s"),
             ("path flown", f"{m['path_length_flown']:.1f} m"),
             ("cross-track rms / max", f"{m['cross_track_rms']:.2f} / {m['cross_track_max']:.2f} m"),
-            ("min clearance", "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.2f} m"),
+            (
+                "min clearance",
+                "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.2f} m",
+            ),
             ("contacts", str(m["contacts"])),
             ("torque saturation", f"{100 * m['torque_saturation_fraction']:.1f} % of steps"),
-        ]  # fmt: skip
+        ]
     rows += [("wall time", f"{m['wall_time_s']:.2f} s"), ("output", str(out))]
     for k, v in rows:
         table.add_row(k, v)
@@ -113,8 +122,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     plan = plan_route(sc)
     write_plan(out, plan)
     if not args.quiet:
-        print(f"{plan.status.name}: {len(plan.waypoints)} waypoints, cost {plan.cost:.2f} m "
-              f"-> {out / 'plan.json'}")  # fmt: skip
+        print(
+            f"{plan.status.name}: {len(plan.waypoints)} waypoints, cost {plan.cost:.2f} m "
+            f"-> {out / 'plan.json'}"
+        )
     return EXIT_OK if plan.status.name == "EXACT_SOLUTION" else EXIT_FAILED
 
 
@@ -152,8 +163,9 @@ def cmd_step_response(args: argparse.Namespace) -> int:
     out = _out(args, "runs/step-response")
     results = sr.run_experiment(dof=args.dof, surge_speed=args.surge_speed)
     metrics = {k: v["metrics"] for k, v in results.items()}
-    write_json(out / "metrics.json", {**metrics, "claims": sr.claims(metrics),
-                                      "paper": sr.PAPER_TABLE2})  # fmt: skip
+    write_json(
+        out / "metrics.json", {**metrics, "claims": sr.claims(metrics), "paper": sr.PAPER_TABLE2}
+    )
     write_atomic(out / "table.md", sr.table_markdown(metrics, args.dof, args.surge_speed))
     for name, v in results.items():
         write_csv(out / f"trajectory_{name}.csv", sr.COLUMNS, v["rows"])
@@ -169,8 +181,14 @@ def cmd_tune_flc(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not args.force:
         raise UserInputError(f"{out}: exists (use --force to overwrite)")
-    tune_flc(out, maxiter=args.maxiter, popsize=args.popsize, seed=args.seed, quiet=args.quiet,
-             dof=args.dof)  # fmt: skip
+    tune_flc(
+        out,
+        maxiter=args.maxiter,
+        popsize=args.popsize,
+        seed=args.seed,
+        quiet=args.quiet,
+        dof=args.dof,
+    )
     return EXIT_OK
 
 

@@ -230,7 +230,9 @@ def make_kernel_5dof_paper_exact(
         qfrc[0] += m_slide * ax - tau1 * cp * ct
         qfrc[1] += m_slide * ay - tau1 * sp * ct
         qfrc[2] += m_slide * az - weight_mj + tau1 * st
-        qfrc[3] += (Ixx * st * st + Izz * ct * ct) * psidd + 2.0 * d_inertia * thd * psid - tau6 * ct
+        qfrc[3] += (
+            (Ixx * st * st + Izz * ct * ct) * psidd + 2.0 * d_inertia * thd * psid - tau6 * ct
+        )
         qfrc[4] += Iyy * qd - d_inertia * psid * psid - tau5
 
     return kernel

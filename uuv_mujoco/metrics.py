@@ -34,8 +34,10 @@ def mission_metrics(
     contacts = [
         {"time": float(e.time), "geom": e.detail["geom"]} for e in events if e.kind == "contact"
     ]
-    ending = next((e.kind for e in reversed(events) if e.kind in ("done", "time_limit",
-                                                                   "diverged")), "time_limit")
+    ending = next(
+        (e.kind for e in reversed(events) if e.kind in ("done", "time_limit", "diverged")),
+        "time_limit",
+    )
     pos = data[:, 1:4]
     flown = float(np.linalg.norm(np.diff(pos, axis=0), axis=1).sum()) if len(pos) > 1 else 0.0
     xte = data[:, 19]
@@ -81,7 +83,7 @@ def mission_metrics(
         if len(sat)
         else 0.0,
         "theta_max_abs": float(np.max(np.abs(data[:, 4]))) if len(data) else 0.0,
-        "control_steps": int(len(data)),
+        "control_steps": len(data),
     }
 
 

@@ -96,7 +96,7 @@ class Flight:
             if model.geom_bodyid[i] == 0 and (model.geom_contype[i] or model.geom_conaffinity[i])
         }
         self.obstacle_geoms = set(self.geom_names)
-        n_max = int(math.ceil(sc.timing.time_limit / self.dt)) + 1
+        n_max = math.ceil(sc.timing.time_limit / self.dt) + 1
         self.log = MissionLog(n_max + 1)
         self.n_max = n_max
         self.reset()

@@ -15,9 +15,27 @@ from .outputs import write_atomic, write_csv, write_json, write_npz
 from .routing import RoutePlan
 
 TRAJECTORY_CSV_COLUMNS = (
-    "t", "x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r",
-    "tau1", "tau5", "tau6", "psi_d", "theta_d", "waypoint", "phi", "p", "cross_track",
-)  # fmt: skip
+    "t",
+    "x",
+    "y",
+    "z",
+    "theta",
+    "psi",
+    "u",
+    "v",
+    "w",
+    "q",
+    "r",
+    "tau1",
+    "tau5",
+    "tau6",
+    "psi_d",
+    "theta_d",
+    "waypoint",
+    "phi",
+    "p",
+    "cross_track",
+)
 
 
 def write_plan(out: Path, plan: RoutePlan) -> None:
@@ -45,8 +63,10 @@ def write_run(out: Path, result: MissionResult, plots: bool = True) -> list[Path
         written += [out / "trajectory.csv", out / "trajectory.npz"]
     events = [{"time": e.time, "kind": e.kind, **e.detail} for e in result.events]
     write_json(out / "events.json", events)
-    write_json(out / "metrics.json", {"scenario": result.scenario.name, "seed": result.seed,
-                                      **result.metrics})  # fmt: skip
+    write_json(
+        out / "metrics.json",
+        {"scenario": result.scenario.name, "seed": result.seed, **result.metrics},
+    )
     written += [out / "events.json", out / "metrics.json"]
     if result.scenario.source is not None:
         write_atomic(out / "scenario.toml", Path(result.scenario.source).read_bytes())
@@ -54,8 +74,9 @@ def write_run(out: Path, result: MissionResult, plots: bool = True) -> list[Path
     if plots and result.log is not None:
         from .plots import plot_mission
 
-        written += plot_mission(out / "plots", result.scenario, result.plan.waypoints,
-                                result.log.data)  # fmt: skip
+        written += plot_mission(
+            out / "plots", result.scenario, result.plan.waypoints, result.log.data
+        )
     return written
 
 

@@ -9,12 +9,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import trimesh  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import trimesh
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from .log import INDEX  # noqa: E402
+from .log import INDEX
 
 
 def _obstacle_mesh(ob) -> trimesh.Trimesh:
@@ -46,10 +46,18 @@ def plot_route_3d(path: Path, scenario, waypoints: np.ndarray, log: np.ndarray |
             Poly3DCollection(tri, facecolor=(0.55, 0.6, 0.65, 0.35), edgecolor="none")
         )
     if log is not None and len(log):
-        ax.plot(log[:, INDEX["x"]], log[:, INDEX["y"]], -log[:, INDEX["z"]], "b-", lw=2,
-                label="flown")  # fmt: skip
-    ax.plot(waypoints[:, 0], waypoints[:, 1], -waypoints[:, 2], "r--o", ms=5, lw=1,
-            label="planned waypoints")  # fmt: skip
+        ax.plot(
+            log[:, INDEX["x"]], log[:, INDEX["y"]], -log[:, INDEX["z"]], "b-", lw=2, label="flown"
+        )
+    ax.plot(
+        waypoints[:, 0],
+        waypoints[:, 1],
+        -waypoints[:, 2],
+        "r--o",
+        ms=5,
+        lw=1,
+        label="planned waypoints",
+    )
     ax.scatter(*waypoints[0] * [1, 1, -1], c="g", s=60, label="start")
     ax.scatter(*waypoints[-1] * [1, 1, -1], c="k", marker="*", s=120, label="goal")
     lo, hi = scenario.workspace.bounds_min, scenario.workspace.bounds_max
@@ -114,8 +122,10 @@ def plot_step_responses(out_dir: Path, runs: dict[str, np.ndarray], columns: Seq
     idx = {k: i for i, k in enumerate(columns)}
     files = []
     styles = {"flc": "b-", "flc_literal": "g:", "pd": "r-."}
-    for angle, setp, fname in (("psi", "psi_d", "step_psi.png"), ("theta", "theta_d",
-                                                                   "step_theta.png")):
+    for angle, setp, fname in (
+        ("psi", "psi_d", "step_psi.png"),
+        ("theta", "theta_d", "step_theta.png"),
+    ):
         fig, ax = plt.subplots(figsize=(8, 4))
         any_rows = next(iter(runs.values()))
         t = any_rows[:, idx["t"]]

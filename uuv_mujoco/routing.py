@@ -63,9 +63,20 @@ def plan_route(scenario: Scenario, seed: int | None = None) -> RoutePlan:
         cost = path_length(wps)
         empty = np.zeros((0, 3))
         return RoutePlan(
-            PlanStatus.EXACT_SOLUTION, wps, wps, cost, cost, empty, np.zeros(0, int),
-            0, 0, None, 0.0, "fixed", seed,
-        )  # fmt: skip
+            PlanStatus.EXACT_SOLUTION,
+            wps,
+            wps,
+            cost,
+            cost,
+            empty,
+            np.zeros(0, int),
+            0,
+            0,
+            None,
+            0.0,
+            "fixed",
+            seed,
+        )
     problem = sc.planning_problem()
     p = sc.planner
     planner = p.build()
@@ -76,16 +87,38 @@ def plan_route(scenario: Scenario, seed: int | None = None) -> RoutePlan:
     if res.status is not PlanStatus.EXACT_SOLUTION:
         empty = np.zeros((0, 3))
         return RoutePlan(
-            res.status, empty, empty, math.inf, math.inf, res.tree.nodes, res.tree.parents,
-            res.stats.iterations, res.stats.validity_checks, None, elapsed, p.algorithm, seed,
+            res.status,
+            empty,
+            empty,
+            math.inf,
+            math.inf,
+            res.tree.nodes,
+            res.tree.parents,
+            res.stats.iterations,
+            res.stats.validity_checks,
+            None,
+            elapsed,
+            p.algorithm,
+            seed,
             hit_cap,
-        )  # fmt: skip
+        )
     path = res.path
     if p.simplify:
         min_seg = max(p.min_segment, sc.guidance.acceptance_radius)
         path = simplify_path(path, problem, min_segment=min_seg, rng=np.random.default_rng(seed))
     return RoutePlan(
-        res.status, path, res.path, path_length(path), res.cost, res.tree.nodes,
-        res.tree.parents, res.stats.iterations, res.stats.validity_checks,
-        res.stats.time_to_first_solution, time.perf_counter() - t0, p.algorithm, seed, hit_cap,
-    )  # fmt: skip
+        res.status,
+        path,
+        res.path,
+        path_length(path),
+        res.cost,
+        res.tree.nodes,
+        res.tree.parents,
+        res.stats.iterations,
+        res.stats.validity_checks,
+        res.stats.time_to_first_solution,
+        time.perf_counter() - t0,
+        p.algorithm,
+        seed,
+        hit_cap,
+    )

@@ -27,18 +27,34 @@ COLUMNS = ("t", "theta", "psi", "q", "r", "u", "tau1", "tau5", "tau6", "theta_d"
 # Table 2 of the paper (MSE as printed; see table.md for why they cannot be right).
 PAPER_TABLE2 = {
     "flc": {
-        "psi": {"mse": 9.2379e-11, "steady_state_error": -3.0409e-04, "overshoot": 0.1271,
-                "response_time": 3.88},
-        "theta": {"mse": 1.4955e-08, "steady_state_error": -0.0039, "overshoot": 0.0048,
-                  "response_time": 1.52},
+        "psi": {
+            "mse": 9.2379e-11,
+            "steady_state_error": -3.0409e-04,
+            "overshoot": 0.1271,
+            "response_time": 3.88,
+        },
+        "theta": {
+            "mse": 1.4955e-08,
+            "steady_state_error": -0.0039,
+            "overshoot": 0.0048,
+            "response_time": 1.52,
+        },
     },
     "pd": {
-        "psi": {"mse": 1.1407e-10, "steady_state_error": 3.3792e-04, "overshoot": 0.2889,
-                "response_time": 2.42},
-        "theta": {"mse": 2.9002e-08, "steady_state_error": -0.0054, "overshoot": 0.0397,
-                  "response_time": 1.12},
+        "psi": {
+            "mse": 1.1407e-10,
+            "steady_state_error": 3.3792e-04,
+            "overshoot": 0.2889,
+            "response_time": 2.42,
+        },
+        "theta": {
+            "mse": 2.9002e-08,
+            "steady_state_error": -0.0054,
+            "overshoot": 0.0397,
+            "response_time": 1.12,
+        },
     },
-}  # fmt: skip
+}
 
 Controller = Callable[[float, float], float]
 
@@ -132,7 +148,8 @@ def table_markdown(metrics: dict[str, dict[str, dict[str, float]]], dof: int, su
         "# Step response: psi_d = 0.57 rad, theta_d = 0.52 rad, 10 s",
         "",
         f"MuJoCo vehicle, {dof}-DOF, RK4 at 0.01 s, control every 0.01 s; surge "
-        + ("off (tau1 = 0, from rest)" if surge == 0 else f"held at {surge} m/s") + ".",
+        + ("off (tau1 = 0, from rest)" if surge == 0 else f"held at {surge} m/s")
+        + ".",
         "flc = calibrated input scaling (the missions' default); flc_literal = unit scaling.",
         "",
         head + " |",

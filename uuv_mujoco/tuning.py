@@ -26,15 +26,22 @@ BOUNDS = [(0.5, 30.0), (0.1, 30.0)]  # gain_e, gain_de
 
 
 def tune_flc(
-    out: Path, maxiter: int = 20, popsize: int = 8, seed: int = 0, quiet: bool = False,
+    out: Path,
+    maxiter: int = 20,
+    popsize: int = 8,
+    seed: int = 0,
+    quiet: bool = False,
     dof: int = 5,
-) -> dict:  # fmt: skip
+) -> dict:
     sim = Simulator(VehicleConfig(dof=dof), control_dt=0.01)  # type: ignore[arg-type]
     best: dict[str, list[float]] = {}
     try:
         for axis in ("theta", "psi"):
-            make = FuzzyController.calibrated_pitch if axis == "theta" else (
-                FuzzyController.calibrated_yaw)  # fmt: skip
+            make = (
+                FuzzyController.calibrated_pitch
+                if axis == "theta"
+                else (FuzzyController.calibrated_yaw)
+            )
 
             def cost(x: np.ndarray, axis: str = axis, make=make) -> float:
                 ctrl = make(gain_e=float(x[0]), gain_de=float(x[1]))
@@ -44,16 +51,27 @@ def tune_flc(
 
             gen = [0]
 
-            def report(xk: np.ndarray, convergence: float = 0.0, axis: str = axis) -> None:
+            def report(xk: np.ndarray, convergence: float = 0.0, axis: str = axis, gen=gen) -> None:
                 gen[0] += 1
                 if not quiet:
-                    print(f"{axis}: generation {gen[0]}/{maxiter}  gains {np.round(xk, 3)}  "
-                          f"objective {cost(xk):.4f}", file=sys.stderr, flush=True)  # fmt: skip
+                    print(
+                        f"{axis}: generation {gen[0]}/{maxiter}  gains {np.round(xk, 3)}  "
+                        f"objective {cost(xk):.4f}",
+                        file=sys.stderr,
+                        flush=True,
+                    )
 
             res = differential_evolution(
-                cost, BOUNDS, maxiter=maxiter, popsize=popsize, seed=seed, tol=1e-6,
-                polish=False, callback=report, updating="immediate",
-            )  # fmt: skip
+                cost,
+                BOUNDS,
+                maxiter=maxiter,
+                popsize=popsize,
+                seed=seed,
+                tol=1e-6,
+                polish=False,
+                callback=report,
+                updating="immediate",
+            )
             best[axis] = [float(v) for v in res.x]
     finally:
         sim.close()
@@ -62,8 +80,9 @@ def tune_flc(
         "pitch": FuzzyController.calibrated_pitch(
             gain_e=best["theta"][0], gain_de=best["theta"][1]
         ).to_params(),
-        "yaw": FuzzyController.calibrated_yaw(gain_e=best["psi"][0], gain_de=best["psi"][1])
-        .to_params(),
+        "yaw": FuzzyController.calibrated_yaw(
+            gain_e=best["psi"][0], gain_de=best["psi"][1]
+        ).to_params(),
     }
     write_atomic(out, json.dumps(params, indent=2) + "\n")
     if not quiet:

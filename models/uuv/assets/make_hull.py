@@ -35,9 +35,7 @@ def myring_radius(x: np.ndarray) -> np.ndarray:
     r[~nose & ~tail] = 0.5 * d
     xi = x[tail] - a - b
     tan_t = math.tan(TAIL_ANGLE)
-    r[tail] = (
-        0.5 * d - (1.5 * d / c**2 - tan_t / c) * xi**2 + (d / c**3 - tan_t / c**2) * xi**3
-    )
+    r[tail] = 0.5 * d - (1.5 * d / c**2 - tan_t / c) * xi**2 + (d / c**3 - tan_t / c**2) * xi**3
     return np.clip(r, 0.0, None)
 
 
