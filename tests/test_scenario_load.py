@@ -295,7 +295,7 @@ def test_error_names_the_file(tmp_path: Path) -> None:
 
 
 def test_documented_example_loads() -> None:
-    doc = (Path(__file__).resolve().parents[1] / "docs" / "scenario.md").read_text()
+    doc = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     example = doc.split("```toml\n", 1)[1].split("```", 1)[0]
     # Its mesh path is relative to models/scenarios/, where the bundled files live.
     s = scenario_from_dict(tomllib.loads(example), paths.scenarios_dir(), label="example.toml")
