@@ -112,6 +112,7 @@ def mission_bench(rounds: int = 3) -> dict[str, float]:
 
     rates = side_by_side({"bare": bare_runner(flight.sim.model, 20.0), "mission": fly}, rounds)
     flight.sim.close()
+    scaling = _long_mission_scaling(sc, plan)
     t0 = time.perf_counter()
     run_mission(sc)
     wall = time.perf_counter() - t0
@@ -122,6 +123,49 @@ def mission_bench(rounds: int = 3) -> dict[str, float]:
         "ratio_mission_to_bare": rates["mission"] / rates["bare"],
         "paper_mission_wall_s": wall,
         "paper_mission_sim_s": steps[0] * flight.dt,
+        **scaling,
+    }
+
+
+def _long_mission_scaling(sc, plan, rounds: int = 2) -> dict[str, float]:
+    """The paper route flown once, and ten times over (there and back), interleaved."""
+    import dataclasses
+
+    import numpy as np
+
+    from .mission import Flight
+
+    back = plan.waypoints[::-1][1:]
+    legs = [plan.waypoints] + [back if i % 2 == 0 else plan.waypoints[1:] for i in range(9)]
+    long_plan = dataclasses.replace(plan, waypoints=np.vstack(legs))
+    long_sc = dataclasses.replace(
+        sc, timing=dataclasses.replace(sc.timing, time_limit=11 * sc.timing.time_limit)
+    )
+    flights = {"short": Flight(sc, plan), "long": Flight(long_sc, long_plan)}
+    rows: dict[str, int] = {}
+
+    def runner(name: str) -> Callable[[], float]:
+        flight = flights[name]
+
+        def run() -> float:
+            flight.reset()
+            while flight.step():
+                pass
+            rows[name] = flight.log.n
+            return flight.sim.time
+
+        return run
+
+    rates = side_by_side({k: runner(k) for k in flights}, rounds)
+    sim_ratio = flights["long"].sim.time / flights["short"].sim.time
+    contacts = sum(e.kind == "contact" for e in flights["long"].events)
+    for f in flights.values():
+        f.sim.close()
+    return {
+        "long_mission_sim_ratio": sim_ratio,
+        "long_mission_wall_ratio": sim_ratio * rates["short"] / rates["long"],
+        "long_mission_log_rows_ratio": rows["long"] / rows["short"],
+        "long_mission_contacts": contacts,
     }
 
 

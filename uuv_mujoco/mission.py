@@ -182,7 +182,7 @@ class Flight:
     def _finish(self, t: float, outcome: str) -> bool:
         self.finished = True
         self.outcome = outcome
-        self.events.append(MissionEvent(t, outcome if outcome != "done" else "done"))
+        self.events.append(MissionEvent(t, outcome))
         return False
 
     def fly(self, progress: ProgressFn | None = None) -> list[MissionEvent]:
