@@ -15,9 +15,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from planning.problem import PlanningProblem
+from planning.validity import ValidityChecker
 
 FloatArray = NDArray[np.float64]
 _EPS = 1e-9
+# The simplifier pulls vertices until they touch an obstacle or the pitch limit; it checks
+# its moves against a slightly stricter problem so that what it returns is not balanced on
+# the boundary, where fcl's rounding (or subdividing a segment) can flip the verdict.
+RADIUS_MARGIN = 1e-3  # m
+PITCH_MARGIN = 1e-6  # rad
 
 
 def _seg_len(a: FloatArray, b: FloatArray) -> float:
@@ -32,7 +38,14 @@ class _Simplifier:
     def __init__(
         self, problem: PlanningProblem, rng: np.random.Generator, min_segment: float
     ) -> None:
-        self.ok = problem.checker.motion_from_valid
+        strict = ValidityChecker(
+            problem.world,
+            problem.bounds_min,
+            problem.bounds_max,
+            problem.inflated_radius + RADIUS_MARGIN,
+            max(problem.pitch_limit - PITCH_MARGIN, 1e-9),
+        )
+        self.ok = strict.motion_from_valid
         self.rng = rng
         self.min_seg = float(min_segment)
 
@@ -220,7 +233,7 @@ def simplify_path(
                 best, best_P = L, list(P)
             break
         best, best_P = L, list(P)
-    P = s.enforce_min_segment(list(best_P), min_segment)
+    P = s.enforce_min_segment(s.reduce_vertices(list(best_P)), min_segment)
     out = np.array(P)
     # Guard the promise: never return something longer than what came in.
     if _length(P) > float(np.linalg.norm(np.diff(P0, axis=0), axis=1).sum()) + 1e-9:

@@ -181,3 +181,27 @@ def test_planner_arguments_are_checked() -> None:
         RRT(max_time=None, max_iterations=None)
     with pytest.raises(ValueError):
         RRTStar(range=-1.0)
+
+
+def _corridor_problem(clearance: float) -> PlanningProblem:
+    """Two walls in a zigzag and a column: the simplifier pulls the path tight against them."""
+    w = World()
+    w.add_box((30, -25, 7.5), (3, 70, 21))
+    w.add_cylinder((58, -22, 7.5), radius=5.0, length=21.0)
+    w.add_box((78, -10, 7.5), (3, 60, 21))
+    return PlanningProblem(
+        w, (0, 0, 2), (110, -40, 12), (0, -60, 0), (120, 20, 15), 1.1, clearance, 0.35
+    )
+
+
+@pytest.mark.parametrize("min_segment", [0.0, 3.0])
+def test_simplified_paths_stay_valid_when_pulled_tight(min_segment: float) -> None:
+    """Regression: taut paths used to end exactly on the inflated boundary and then fail
+    the exact check (fcl rounding, subdivided segments); the simplifier keeps a margin."""
+    p = _corridor_problem(clearance=1.0)
+    for seed in range(6):
+        res = RRTStar(max_time=None, max_iterations=600).solve(p, rng=np.random.default_rng(seed))
+        s = simplify_path(res.path, p, min_segment=min_segment, rng=np.random.default_rng(seed))
+        assert p.is_path_valid(s), seed
+        dense_check(p, s)
+        assert path_length(s) <= res.cost + 1e-9

@@ -40,7 +40,7 @@ def mission_metrics(
     )
     pos = data[:, 1:4]
     flown = float(np.linalg.norm(np.diff(pos, axis=0), axis=1).sum()) if len(pos) > 1 else 0.0
-    xte = data[:, 19]
+    xte = distance_to_polyline(pos, plan.waypoints)
     tau5, tau6 = data[:, 12], data[:, 13]
     sat = (np.abs(tau5) >= ctrl_limits[1] - SATURATION_TOL) | (
         np.abs(tau6) >= ctrl_limits[2] - SATURATION_TOL
@@ -85,6 +85,23 @@ def mission_metrics(
         "theta_max_abs": float(np.max(np.abs(data[:, 4]))) if len(data) else 0.0,
         "control_steps": len(data),
     }
+
+
+def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Cross-track error: each point's distance to the nearest segment of the planned path.
+
+    (The guidance's own cross_track column is to the active segment only, which jumps by up
+    to the acceptance radius at each waypoint switch.)
+    """
+    if len(points) == 0 or len(polyline) < 2:
+        return np.zeros(len(points))
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    t = np.einsum("nmk,mk->nm", points[:, None, :] - a[None], ab) / np.maximum(
+        np.einsum("mk,mk->m", ab, ab), 1e-12
+    )
+    closest = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+    return np.min(np.linalg.norm(points[:, None, :] - closest, axis=2), axis=1)
 
 
 def min_clearance(scenario: Scenario, positions: np.ndarray, stride: int = 5) -> float | None:
