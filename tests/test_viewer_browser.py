@@ -1,4 +1,4 @@
-"""The viewer in a real headless Chromium (Debian's, driven by Playwright; never `playwright install`).
+"""The viewer in a real headless Chromium (Debian's, via Playwright; never `playwright install`).
 
 Skips when /usr/bin/chromium is absent, unless UUV_REQUIRE_BROWSER=1 (CI), then fails.
 Artifacts: tests/artifacts/viewer.png (screenshot), tests/artifacts/viewer_rate.json.
@@ -6,6 +6,7 @@ Artifacts: tests/artifacts/viewer.png (screenshot), tests/artifacts/viewer_rate.
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 import os
@@ -31,15 +32,16 @@ pytestmark = pytest.mark.browser
 
 if not CHROMIUM.exists():
     if os.environ.get("UUV_REQUIRE_BROWSER") == "1":
-        raise RuntimeError(f"UUV_REQUIRE_BROWSER=1 but {CHROMIUM} is missing (apt-get install chromium)")
+        raise RuntimeError(
+            f"UUV_REQUIRE_BROWSER=1 but {CHROMIUM} is missing (apt-get install chromium)"
+        )
     pytest.skip(f"{CHROMIUM} not found (apt-get install chromium)", allow_module_level=True)
 
-from playwright.sync_api import Browser, Page, sync_playwright  # noqa: E402
+from playwright.sync_api import Browser, Page, Playwright, sync_playwright  # noqa: E402
+from test_viewer_unit import SCENARIO_TOML  # noqa: E402
 
 from uuv_mujoco.scenario import Scenario, load_scenario  # noqa: E402
 from uuv_mujoco.viewer import ViewerApp, write_html_recording  # noqa: E402
-
-from test_viewer_unit import SCENARIO_TOML  # noqa: E402
 
 # Counts, in the page, the message batches the websocket worker hands to the main thread
 # (viser's socket lives in a Web Worker, which Playwright's websocket events do not see),
@@ -76,14 +78,32 @@ def scenario(tmp_path_factory: pytest.TempPathFactory) -> Scenario:
 
 
 @pytest.fixture(scope="module")
-def browser() -> Iterator[Browser]:
+def playwright() -> Iterator[Playwright]:
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        yield b
-        b.close()
+        yield p
+
+
+def launch(playwright: Playwright) -> Browser:
+    return playwright.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
+
+
+@pytest.fixture(scope="module")
+def browser(playwright: Playwright) -> Iterator[Browser]:
+    b = launch(playwright)
+    yield b
+    b.close()
 
 
 @pytest.fixture()
+def other_browser(playwright: Playwright) -> Iterator[Browser]:
+    """A second Chromium for extra pages: pages of one browser share its GPU process, and
+    software WebGL there starves a second live page on a small machine."""
+    b = launch(playwright)
+    yield b
+    b.close()
+
+
+@pytest.fixture(scope="module")
 def app(scenario: Scenario) -> Iterator[ViewerApp]:
     a = ViewerApp(scenario, port=free_port(), speed=10.0)
     yield a
@@ -92,13 +112,72 @@ def app(scenario: Scenario) -> Iterator[ViewerApp]:
 
 
 def open_page(browser: Browser, url: str) -> Page:
-    ctx = browser.new_context(viewport={"width": 1280, "height": 800})
+    # A small viewport: software WebGL (swiftshader) cost grows with the pixel count.
+    ctx = browser.new_context(viewport={"width": 1100, "height": 700})
     ctx.add_init_script(COUNT_SCRIPT)
     page = ctx.new_page()
     page.goto(url)
-    page.wait_for_selector("canvas", timeout=30_000)
-    page.get_by_role("button", name="Play").wait_for(timeout=30_000)
+    wait_scene_canvas(page)
+    page.get_by_role("button", name="Step").wait_for(timeout=30_000)  # the GUI is there
     return page
+
+
+# The 3D view is the largest canvas (uPlot charts draw on small ones).
+_LARGEST_CANVAS = """() => {
+  const cs = [...document.querySelectorAll('canvas')];
+  let best = -1, area = 0;
+  cs.forEach((c, i) => {
+    const a = c.clientWidth * c.clientHeight;
+    if (a > area) { area = a; best = i; }
+  });
+  return area > 10000 ? best : -1;
+}"""
+
+
+def wait_scene_canvas(page: Page) -> None:
+    page.wait_for_function(f"({_LARGEST_CANVAS})() >= 0", timeout=30_000)
+
+
+def screenshot_png(page: Page) -> bytes:
+    # CDP directly: Playwright's screenshot waits for web fonts, which a file:// recording
+    # (offline) may never get, and for stable frames, which software WebGL gives slowly.
+    cdp = page.context.new_cdp_session(page)
+    try:
+        return base64.b64decode(cdp.send("Page.captureScreenshot", {"format": "png"})["data"])
+    finally:
+        cdp.detach()
+
+
+def scene_canvas_pixels(page: Page) -> np.ndarray:
+    i = page.evaluate(_LARGEST_CANVAS)
+    box = page.locator("canvas").nth(i).bounding_box()
+    assert box is not None
+    img = pixels(screenshot_png(page))
+    x, y = int(box["x"]), int(box["y"])
+    return img[y : y + int(box["height"]), x : x + int(box["width"])]
+
+
+@pytest.fixture(scope="module")
+def page(browser: Browser, app: ViewerApp) -> Iterator[Page]:
+    p = open_page(browser, app.url)
+    yield p
+    p.context.close()
+
+
+@pytest.fixture()
+def fresh(app: ViewerApp) -> ViewerApp:
+    """The shared app, paused at t = 0 (tests share one server and page to stay fast)."""
+    app.runner.set_playing(False)
+    app.runner.request_reset()
+    assert wait_for(lambda: app.runner.snapshot.t == 0.0 and app.runner.snapshot.rows == 0)
+    app.runner.set_speed(10.0)
+    return app
+
+
+def click(page: Page, name: str) -> None:
+    # force: skip Playwright's "stable" check, which waits on animation frames that software
+    # WebGL delivers slowly while the scene streams; the button is there (checked on load).
+    page.get_by_role("button", name=name, exact=True).click(force=True)
 
 
 def wait_for(cond, timeout: float = 15.0) -> bool:
@@ -110,131 +189,113 @@ def wait_for(cond, timeout: float = 15.0) -> bool:
     return False
 
 
-def pixels(page: Page) -> np.ndarray:
+def pixels(png: bytes) -> np.ndarray:
     from PIL import Image
 
-    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=float)
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
 
 
-def test_page_loads_and_canvas_is_not_blank(browser: Browser, app: ViewerApp) -> None:
-    page = open_page(browser, app.url)
-    try:
-        time.sleep(1.5)  # let the scene arrive and render
-        canvas = page.locator("canvas").first
-        from PIL import Image
-
-        img = np.asarray(Image.open(io.BytesIO(canvas.screenshot())).convert("RGB"), dtype=float)
-        assert img.std() > 10.0, "the WebGL canvas is blank"
-        assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50
-    finally:
-        page.context.close()
+def test_page_loads_and_canvas_is_not_blank(page: Page, fresh: ViewerApp) -> None:
+    time.sleep(1.0)  # let the scene render
+    img = scene_canvas_pixels(page)
+    assert img.std() > 10.0, "the WebGL canvas is blank"
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50
 
 
-def test_play_advances_the_simulation(browser: Browser, app: ViewerApp) -> None:
-    page = open_page(browser, app.url)
-    try:
-        assert app.runner.snapshot.t == 0.0
-        page.get_by_role("button", name="Play").click()
-        assert wait_for(lambda: app.runner.snapshot.t > 2.0), "Play did not start the sim"
-        # The telemetry in the page follows.
-        page.get_by_text("status running").wait_for(timeout=10_000)
-        page.get_by_role("button", name="Pause").click()
-        assert wait_for(lambda: not app.runner.playing)
-        t = app.runner.snapshot.t
-        time.sleep(0.3)
-        assert app.runner.snapshot.t == t
-        page.get_by_role("button", name="Step").click()
-        assert wait_for(lambda: app.runner.snapshot.t > t)
-    finally:
-        page.context.close()
+def test_play_advances_the_simulation(page: Page, fresh: ViewerApp) -> None:
+    app = fresh
+    app.runner.set_speed(2.0)  # slow enough that the mission cannot end during the test
+    click(page, "Play")
+    assert wait_for(lambda: app.runner.snapshot.t > 0.5), "Play did not start the sim"
+    page.get_by_text("status running").wait_for(timeout=15_000)  # the page's telemetry follows
+    click(page, "Pause")
+    assert wait_for(lambda: not app.runner.playing)
+    time.sleep(0.2)
+    t = app.runner.snapshot.t
+    time.sleep(0.3)
+    assert app.runner.snapshot.t == t
+    click(page, "Step")
+    assert wait_for(lambda: app.runner.snapshot.t > t)
+    assert not app.runner.playing
 
 
-def test_update_rate_and_screenshot(browser: Browser, app: ViewerApp) -> None:
-    page = open_page(browser, app.url)
-    try:
-        page.get_by_role("button", name="Play").click()
-        assert wait_for(lambda: app.runner.snapshot.t > 1.0)
-        w0, t0, f0 = time.perf_counter(), app.runner.snapshot.t, app.flushes
-        js0 = page.evaluate("performance.now()")
-        time.sleep(3.0)
-        js1 = page.evaluate("performance.now()")
-        w1, t1, f1 = time.perf_counter(), app.runner.snapshot.t, app.flushes
-        counts = page.evaluate("window.__uuv")
-        hull = [x for x in counts["hull"] if js0 <= x <= js1]
-        batches = [x for x in counts["batches"] if js0 <= x <= js1]
-        rate = {
-            "speed_requested": 10.0,
-            "sim_real_time_factor": (t1 - t0) / (w1 - w0),
-            "server_flushes_hz": (f1 - f0) / (w1 - w0),
-            "browser_batches_hz": len(batches) / ((js1 - js0) / 1000),
-            "browser_hull_updates_hz": len(hull) / ((js1 - js0) / 1000),
-        }
-        ARTIFACTS.mkdir(exist_ok=True)
-        (ARTIFACTS / "viewer_rate.json").write_text(json.dumps(rate, indent=2))
-        page.screenshot(path=str(ARTIFACTS / "viewer.png"))
-        print(rate)
-        assert rate["sim_real_time_factor"] >= 9.0
-        assert rate["server_flushes_hz"] >= 30.0
-        assert rate["browser_hull_updates_hz"] >= 30.0, rate
-    finally:
-        page.context.close()
+def test_update_rate_and_screenshot(page: Page, fresh: ViewerApp) -> None:
+    app = fresh
+    click(page, "Play")
+    assert wait_for(lambda: app.runner.snapshot.t > 1.0)
+    w0, t0, f0 = time.perf_counter(), app.runner.snapshot.t, app.flushes
+    js0 = page.evaluate("performance.now()")
+    time.sleep(3.0)
+    js1 = page.evaluate("performance.now()")
+    w1, t1, f1 = time.perf_counter(), app.runner.snapshot.t, app.flushes
+    counts = page.evaluate("window.__uuv")
+    hull = [x for x in counts["hull"] if js0 <= x <= js1]
+    batches = [x for x in counts["batches"] if js0 <= x <= js1]
+    rate = {
+        "speed_requested": 10.0,
+        "sim_real_time_factor": (t1 - t0) / (w1 - w0),
+        "server_flushes_hz": (f1 - f0) / (w1 - w0),
+        "browser_batches_hz": len(batches) / ((js1 - js0) / 1000),
+        "browser_hull_updates_hz": len(hull) / ((js1 - js0) / 1000),
+        "load_average_1min": os.getloadavg()[0],
+    }
+    ARTIFACTS.mkdir(exist_ok=True)
+    (ARTIFACTS / "viewer_rate.json").write_text(json.dumps(rate, indent=2))
+    (ARTIFACTS / "viewer.png").write_bytes(screenshot_png(page))
+    print(rate)
+    assert rate["sim_real_time_factor"] >= 9.0, rate
+    assert rate["server_flushes_hz"] >= 30.0, rate
+    assert rate["browser_hull_updates_hz"] >= 30.0, rate
 
 
-def test_replan_changes_the_path(browser: Browser, app: ViewerApp) -> None:
-    page = open_page(browser, app.url)
-    try:
-        before = app.runner.plan.waypoints.copy()
-        seed = page.get_by_label("Seed")
-        seed.fill("12")
-        seed.press("Enter")
-        assert wait_for(lambda: app.seed_in.value == 12), "the seed input did not reach the server"
-        assert app.runner.plan.seed != 12  # editing the seed alone does not replan
-        page.get_by_role("button", name="Replan").click()
-        assert wait_for(lambda: app.runner.plan.seed == 12), "Replan did not replan"
-        after = app.runner.plan.waypoints
-        assert after.shape != before.shape or not np.allclose(after, before)
-        page.get_by_text("rrt seed 12").wait_for(timeout=10_000)
-    finally:
-        page.context.close()
+def test_replan_changes_the_path(page: Page, fresh: ViewerApp) -> None:
+    app = fresh
+    before = app.runner.plan.waypoints.copy()
+    seed = page.get_by_label("Seed")
+    seed.fill("12")
+    seed.press("Enter")
+    assert wait_for(lambda: app.seed_in.value == 12), "the seed input did not reach the server"
+    assert app.runner.plan.seed != 12  # editing the seed alone does not replan
+    click(page, "Replan")
+    assert wait_for(lambda: app.runner.plan.seed == 12), "Replan did not replan"
+    after = app.runner.plan.waypoints
+    assert after.shape != before.shape or not np.allclose(after, before)
+    page.get_by_text("rrt seed 12").wait_for(timeout=15_000)
 
 
-def test_disconnecting_a_client_mid_run_leaves_the_sim_running(
-    browser: Browser, app: ViewerApp
+def test_clients_connect_and_disconnect_mid_run(
+    other_browser: Browser, page: Page, fresh: ViewerApp
 ) -> None:
-    first = open_page(browser, app.url)
-    second = open_page(browser, app.url)
-    try:
-        first.get_by_role("button", name="Play").click()
-        assert wait_for(lambda: app.runner.snapshot.t > 1.0)
-        second.context.close()  # one viewer leaves mid-run
-        t = app.runner.snapshot.t
-        assert wait_for(lambda: app.runner.snapshot.t > t + 3.0), "sim stalled"
-        assert wait_for(lambda: len(app.server.get_clients()) == 1)
-        # A new client joins mid-run and gets the scene.
-        third = open_page(browser, app.url)
-        third.get_by_text("status running").wait_for(timeout=10_000)
-        third.context.close()
-        t = app.runner.snapshot.t
-        assert wait_for(lambda: app.runner.snapshot.t > t + 1.0)
-        assert app.runner.alive
-    finally:
-        first.context.close()
+    app = fresh
+    app.runner.set_speed(1.0)  # the mission must outlast a page load on a slow machine
+    click(page, "Play")
+    assert wait_for(lambda: app.runner.snapshot.t > 0.5)
+    second = open_page(other_browser, app.url)  # joins mid-run and gets the live scene
+    second.get_by_text("status running").wait_for(timeout=30_000)
+    assert wait_for(lambda: len(app.server.get_clients()) == 2)
+    second.context.close()  # and leaves mid-run
+    t = app.runner.snapshot.t
+    assert wait_for(lambda: app.runner.snapshot.t > t + 1.0), "the sim stalled"
+    assert wait_for(lambda: len(app.server.get_clients()) == 1)
+    t = app.runner.snapshot.t
+    assert wait_for(lambda: app.runner.snapshot.t > t + 1.0)
+    assert app.runner.alive and app.runner.playing
 
 
 def test_html_recording_plays_without_python(
-    browser: Browser, scenario: Scenario, tmp_path: Path
+    other_browser: Browser, scenario: Scenario, tmp_path: Path
 ) -> None:
     from uuv_mujoco.mission import run_mission
 
     res = run_mission(scenario)
     html = write_html_recording(res, scenario, tmp_path / "rec.html", speed=20.0, fps=10.0)
-    ctx = browser.new_context(viewport={"width": 1000, "height": 700})
+    ctx = other_browser.new_context(viewport={"width": 1000, "height": 700})
     try:
         page = ctx.new_page()
         page.goto(html.as_uri())
-        page.wait_for_selector("canvas", timeout=30_000)
+        wait_scene_canvas(page)
         time.sleep(2.0)
-        img = pixels(page)
+        img = scene_canvas_pixels(page)
         assert img.std() > 10.0
     finally:
         ctx.close()

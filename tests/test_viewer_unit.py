@@ -76,6 +76,17 @@ def test_hull_pose_goes_through_frames() -> None:
     assert nose[1] < -0.9 and nose[2] > 0.1  # theta > 0 is nose up
 
 
+def _farthest_point(ob) -> float:
+    """Exact distance from the centre to the farthest surface point of a primitive."""
+    if ob.kind == "sphere":
+        return ob.radius
+    if ob.kind == "box":
+        return float(np.linalg.norm(ob.size) / 2)
+    if ob.kind == "cylinder":
+        return math.hypot(ob.radius, ob.length / 2)
+    return ob.length / 2 + ob.radius  # capsule
+
+
 def test_obstacle_meshes_match_their_records(scenario: Scenario) -> None:
     for ob in scenario.obstacles:
         m = geometry.obstacle_mesh(ob)
@@ -85,10 +96,7 @@ def test_obstacle_meshes_match_their_records(scenario: Scenario) -> None:
         centre_ned = frames.mj_to_ned(world.mean(axis=0))
         np.testing.assert_allclose(centre_ned, ob.position, atol=0.05)
         r = np.linalg.norm(world - m.position, axis=1).max()
-        far = {"sphere": lambda: ob.radius, "box": lambda: np.linalg.norm(ob.size) / 2,
-               "cylinder": lambda: math.hypot(ob.radius, ob.length / 2),
-               "capsule": lambda: ob.length / 2 + ob.radius}[ob.kind]()  # fmt: skip
-        assert r == pytest.approx(far, rel=0.02)
+        assert r == pytest.approx(_farthest_point(ob), rel=0.02)
 
 
 def test_tree_and_polyline_segments() -> None:
@@ -202,6 +210,8 @@ def test_replay_of_a_run_directory(scenario: Scenario, tmp_path: Path) -> None:
     src.seek(30.0)
     src._t = 30.0
     snap = src._make_snapshot()
-    assert abs(snap.t - 30.0) < 0.02 and snap.rows == int(np.searchsorted(run.log[:, 0], 30.0, "right"))
+    assert abs(snap.t - 30.0) < 0.02 and snap.rows == int(
+        np.searchsorted(run.log[:, 0], 30.0, "right")
+    )
     src.seek(1e9)
     assert src._make_snapshot().status in ("done", "time_limit")

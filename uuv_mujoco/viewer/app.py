@@ -323,7 +323,8 @@ class ViewerApp:
         if self.play_btn.label != label:
             self.play_btn.label = label
         text = (
-            f"**t** {snap.t:7.2f} s &nbsp; **u** {snap.u:5.2f} m/s &nbsp; **depth** {depth:6.2f} m  \n"
+            f"**t** {snap.t:7.2f} s &nbsp; **u** {snap.u:5.2f} m/s &nbsp; "
+            f"**depth** {depth:6.2f} m  \n"
             f"**waypoint** {min(snap.waypoint + 1, n_wp)}/{n_wp} &nbsp; "
             f"**cross-track** {snap.cross_track:6.2f} m  \n"
             f"**status** {snap.status}" + (f" — {snap.message}" if snap.message else "")

@@ -24,6 +24,7 @@ PATH_RGB = (40, 200, 80)
 RAW_RGB = (120, 160, 120)
 TREE_RGB = (110, 140, 200)
 LOS_RGB = (255, 60, 200)
+_UP = np.array([0.0, 0.0, 1.0])
 
 
 class MissionScene:
@@ -37,6 +38,8 @@ class MissionScene:
         self.hull = scene.add_mesh_simple(
             "/hull", hull.vertices, hull.faces, color=HULL_RGB, flat_shading=False
         )
+        # The hull is 1.6 m in a 100 m scene: a label (a child, so it moves along) finds it.
+        scene.add_label("/hull/label", "UUV", position=(0.0, 0.0, 0.8))
         self.los = scene.add_line_segments(
             "/los",
             np.zeros((1, 2, 3), np.float32),
@@ -103,9 +106,9 @@ class MissionScene:
         goal = frames.ned_to_mj(scenario.route.goal)
         add = self._plan_nodes.append
         add(s.add_icosphere("/plan/start", radius=0.8, color=(40, 220, 60), position=start))
-        add(s.add_label("/plan/start_label", "start", position=start + (0, 0, 1.5)))
+        add(s.add_label("/plan/start_label", "start", position=start + _UP * 1.5))
         add(s.add_icosphere("/plan/goal", radius=0.8, color=(230, 40, 40), position=goal))
-        add(s.add_label("/plan/goal_label", "goal", position=goal + (0, 0, 1.5)))
+        add(s.add_label("/plan/goal_label", "goal", position=goal + _UP * 1.5))
         if plan is None or len(plan.waypoints) == 0:
             return
         wps = frames.ned_positions_to_viewer(plan.waypoints)
@@ -120,7 +123,7 @@ class MissionScene:
             ))  # fmt: skip
         for i, p in enumerate(wps[1:], start=1):
             add(s.add_icosphere(f"/plan/wp/{i}", radius=0.45, color=(30, 170, 60), position=p))
-            add(s.add_label(f"/plan/wp/{i}/label", f"WP{i}", position=(0.0, 0.0, 1.0)))
+            add(s.add_label(f"/plan/wp_label/{i}", f"WP{i}", position=p + _UP))
         seg = geometry.tree_segments(plan.tree_nodes, plan.tree_parents)
         if len(seg):
             self.tree = s.add_line_segments(
