@@ -1,9 +1,10 @@
 """State and motion validity: exact swept-sphere checks with fcl, bounds, depth and pitch.
 
 A sphere of radius R swept along a straight segment is exactly a capsule, so one fcl
-collide call per edge checks it with no sampling gap (fcl.continuousCollide is never used:
-its default solver segfaults on BVH meshes). The pitch limit bounds each segment's climb or
-dive angle atan2(|dz|, horizontal), because LOS commands theta_d from segment geometry.
+collide call per edge checks it with no sampling gap (fcl's continuous-collision call is
+never used: its default solver segfaults on BVH meshes). The pitch limit bounds each
+segment's climb or dive angle atan2(|dz|, horizontal), because LOS commands theta_d from
+segment geometry.
 """
 
 from __future__ import annotations

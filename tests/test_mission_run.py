@@ -84,25 +84,7 @@ def test_cli_run_writes_the_run_directory(tmp_path: Path) -> None:
     ):
         assert (out / name).is_file(), name
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
-    need = [
-        "t",
-        "x",
-        "y",
-        "z",
-        "theta",
-        "psi",
-        "u",
-        "v",
-        "w",
-        "q",
-        "r",
-        "tau1",
-        "tau5",
-        "tau6",
-        "psi_d",
-        "theta_d",
-        "waypoint",
-    ]
+    need = "t,x,y,z,theta,psi,u,v,w,q,r,tau1,tau5,tau6,psi_d,theta_d,waypoint".split(",")
     assert set(need) <= set(header)
     metrics = json.loads((out / "metrics.json").read_text())
     for key in (

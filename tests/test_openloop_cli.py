@@ -27,22 +27,7 @@ def test_mujoco_and_reference_agree_on_a_recorded_input(tmp_path: Path) -> None:
         assert main(["open-loop", str(src), "--out", str(out), "--model", model, "--quiet"]) == 0
         lines = (out / "trajectory.csv").read_text().splitlines()
         header = lines[0].split(",")
-        assert header[:14] == [
-            "t",
-            "x",
-            "y",
-            "z",
-            "theta",
-            "psi",
-            "u",
-            "v",
-            "w",
-            "q",
-            "r",
-            "tau1",
-            "tau5",
-            "tau6",
-        ]
+        assert ",".join(header[:14]) == "t,x,y,z,theta,psi,u,v,w,q,r,tau1,tau5,tau6"
         runs[model] = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     a, b = runs["mujoco"], runs["reference"]
     assert a.shape == b.shape == (601, len(header))  # one row per 0.01 s control step

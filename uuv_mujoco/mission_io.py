@@ -14,27 +14,8 @@ from .mission import MissionResult
 from .outputs import write_atomic, write_csv, write_json, write_npz
 from .routing import RoutePlan
 
-TRAJECTORY_CSV_COLUMNS = (
-    "t",
-    "x",
-    "y",
-    "z",
-    "theta",
-    "psi",
-    "u",
-    "v",
-    "w",
-    "q",
-    "r",
-    "tau1",
-    "tau5",
-    "tau6",
-    "psi_d",
-    "theta_d",
-    "waypoint",
-    "phi",
-    "p",
-    "cross_track",
+TRAJECTORY_CSV_COLUMNS = tuple(
+    "t,x,y,z,theta,psi,u,v,w,q,r,tau1,tau5,tau6,psi_d,theta_d,waypoint,phi,p,cross_track".split(",")
 )
 
 
