@@ -36,6 +36,13 @@ def cache_dir() -> Path:
     return Path(base) / "uuv-mujoco"
 
 
+def bundled_cache_dir() -> Path:
+    """Read-only parts for the bundled obstacle meshes (models/obstacles/convex_parts)."""
+    from .paths import models_dir
+
+    return models_dir() / "obstacles" / "convex_parts"
+
+
 def is_convex(vertices: FloatArray, faces: NDArray[np.int64]) -> bool:
     mesh = trimesh.Trimesh(vertices, faces, process=False)
     if not mesh.is_watertight:
@@ -62,13 +69,17 @@ def decompose_local(
     params = {"threshold": threshold, "seed": seed, "v": _CACHE_VERSION, "coacd": _coacd_version()}
     key = hashlib.sha256(V.tobytes() + F.tobytes() + json.dumps(params).encode()).hexdigest()
     path = cache_dir() / "coacd" / f"{key}.npz"
-    if use_cache and path.is_file():
-        try:
-            with np.load(path) as z:
-                n = int(z["n"])
-                return [(z[f"v{i}"].astype(float), z[f"f{i}"].astype(np.int64)) for i in range(n)]
-        except (OSError, ValueError, KeyError):
-            pass  # a corrupt cache entry is recomputed and overwritten
+    # The bundled meshes ship their parts, so a fresh install does not pay for coacd.
+    for candidate in (bundled_cache_dir() / f"{key}.npz", path):
+        if use_cache and candidate.is_file():
+            try:
+                with np.load(candidate) as z:
+                    n = int(z["n"])
+                    return [
+                        (z[f"v{i}"].astype(float), z[f"f{i}"].astype(np.int64)) for i in range(n)
+                    ]
+            except (OSError, ValueError, KeyError):
+                pass  # a corrupt cache entry is recomputed and overwritten
     coacd.set_log_level("error")
     raw = coacd.run_coacd(coacd.Mesh(V, F), threshold=threshold, seed=seed)
     parts = [(np.asarray(v, float), np.asarray(f, np.int64)) for v, f in raw]
