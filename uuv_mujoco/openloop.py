@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import UserInputError
-from .model import VehicleConfig
+from .model import VehicleConfig, build_vehicle
 from .reference import simulate_reference
 from .simulator import Simulator
 
@@ -76,9 +76,7 @@ def run_open_loop(
     if model == "reference":
         if dof != 5:
             raise UserInputError("--model reference is the paper's 5-DOF model: use --dof 5")
-        sim_cfg = config or VehicleConfig(dof=5)
-        with Simulator(sim_cfg, control_dt=control_dt) as sim:
-            params = sim.params
+        _, params = build_vehicle(config or VehicleConfig(dof=5))
         t, ref = simulate_reference(params, knots, taus, control_dt, n * control_dt)
         out[:, 0] = t
         out[:, 1:4] = ref[:, 0:3]
