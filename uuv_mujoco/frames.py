@@ -125,3 +125,13 @@ def body_velocity_5dof(qvel: tuple[float, ...], theta: float, psi: float) -> tup
 def ned_positions_to_viewer(points: np.ndarray) -> np.ndarray:
     """NED points (..., 3) to viser/MuJoCo z-up world coordinates."""
     return ned_to_mj(points)
+
+
+def ned_to_figure(points: np.ndarray) -> np.ndarray:
+    """NED points (..., 3) to the paper's Figure 9 axes: x north, y east, height = -depth.
+
+    (A left-handed plot frame, kept because the paper draws it so; plots only.)
+    """
+    out = np.array(points, dtype=float, copy=True)
+    out[..., 2] *= -1.0
+    return out

@@ -14,6 +14,7 @@ import numpy as np
 import trimesh
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+from .frames import ned_to_figure
 from .log import INDEX
 
 
@@ -41,25 +42,17 @@ def plot_route_3d(path: Path, scenario, waypoints: np.ndarray, log: np.ndarray |
     ax = fig.add_subplot(projection="3d")
     for ob in scenario.obstacles:
         m = _obstacle_mesh(ob)
-        tri = m.vertices[m.faces] * np.array([1, 1, -1])
+        tri = ned_to_figure(m.vertices[m.faces])
         ax.add_collection3d(
             Poly3DCollection(tri, facecolor=(0.55, 0.6, 0.65, 0.35), edgecolor="none")
         )
+    wp = ned_to_figure(waypoints)
     if log is not None and len(log):
-        ax.plot(
-            log[:, INDEX["x"]], log[:, INDEX["y"]], -log[:, INDEX["z"]], "b-", lw=2, label="flown"
-        )
-    ax.plot(
-        waypoints[:, 0],
-        waypoints[:, 1],
-        -waypoints[:, 2],
-        "r--o",
-        ms=5,
-        lw=1,
-        label="planned waypoints",
-    )
-    ax.scatter(*waypoints[0] * [1, 1, -1], c="g", s=60, label="start")
-    ax.scatter(*waypoints[-1] * [1, 1, -1], c="k", marker="*", s=120, label="goal")
+        flown = ned_to_figure(log[:, [INDEX["x"], INDEX["y"], INDEX["z"]]])
+        ax.plot(*flown.T, "b-", lw=2, label="flown")
+    ax.plot(*wp.T, "r--o", ms=5, lw=1, label="planned waypoints")
+    ax.scatter(*wp[0], c="g", s=60, label="start")
+    ax.scatter(*wp[-1], c="k", marker="*", s=120, label="goal")
     lo, hi = scenario.workspace.bounds_min, scenario.workspace.bounds_max
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
