@@ -10,6 +10,7 @@ import base64
 import io
 import json
 import os
+import re
 import socket
 import time
 from collections.abc import Iterator
@@ -195,6 +196,72 @@ def pixels(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=float)
 
 
+# Tests with their own server come first: the shared live page, once open, keeps
+# streaming until the module ends, and software WebGL shares the CPU.
+def test_html_recording_plays_without_python(
+    other_browser: Browser, scenario: Scenario, tmp_path: Path
+) -> None:
+    from uuv_mujoco.mission import run_mission
+
+    res = run_mission(scenario)
+    html = write_html_recording(res, scenario, tmp_path / "rec.html", speed=20.0, fps=10.0)
+    ctx = other_browser.new_context(viewport={"width": 1000, "height": 700})
+    try:
+        page = ctx.new_page()
+        page.goto(html.as_uri())
+        wait_scene_canvas(page)
+        time.sleep(2.0)
+        img = scene_canvas_pixels(page)
+        assert img.std() > 10.0
+    finally:
+        ctx.close()
+
+
+def telemetry_t(page: Page) -> float:
+    """The simulation time the page's telemetry shows."""
+    text = page.locator("p", has_text="cross-track").first.inner_text()
+    m = re.search(r"\bt\s+(-?[\d.]+)\s*s", text)
+    assert m, text
+    return float(m.group(1))
+
+
+def test_replay_time_slider_moves_the_hull(
+    other_browser: Browser, scenario: Scenario, tmp_path: Path
+) -> None:
+    from uuv_mujoco.mission import run_mission
+    from uuv_mujoco.mission_io import write_run
+
+    run_dir = tmp_path / "run"
+    write_run(run_dir, run_mission(scenario), plots=False)
+    app = ViewerApp(None, port=free_port(), run_dir=run_dir)
+    try:
+        assert app.replay is not None
+        page = open_page(other_browser, app.url)
+        assert wait_for(lambda: telemetry_t(page) == 0.0)
+        pose0 = app.replay.snapshot.pose
+        time.sleep(1.0)  # let the scene render
+        before = scene_canvas_pixels(page)
+        # Click the middle of the slider's track, as a user would.
+        track = page.locator(".mantine-Slider-root").first
+        box = track.bounding_box()
+        assert box is not None
+        track.click(position={"x": box["width"] * 0.5, "y": box["height"] / 2}, force=True)
+        half = app.replay.duration / 2
+        assert wait_for(lambda: abs(app.replay.snapshot.t - half) < 10.0), "no seek"
+        t = app.replay.snapshot.t
+        assert abs(float(app.time_slider.value) - t) < 0.02
+        assert np.linalg.norm(np.subtract(app.replay.snapshot.pose[:3], pose0[:3])) > 10.0
+        # The page follows: its telemetry shows the new time, and the scene changed.
+        assert wait_for(lambda: abs(telemetry_t(page) - t) < 0.01), telemetry_t(page)
+        time.sleep(1.0)
+        after = scene_canvas_pixels(page)
+        changed = (np.abs(after - before).max(axis=2) > 40).sum()
+        assert changed > 200, f"the scene did not change ({changed} pixels)"
+        page.context.close()
+    finally:
+        app.stop()
+
+
 def test_page_loads_and_canvas_is_not_blank(page: Page, fresh: ViewerApp) -> None:
     time.sleep(1.0)  # let the scene render
     img = scene_canvas_pixels(page)
@@ -280,22 +347,3 @@ def test_clients_connect_and_disconnect_mid_run(
     t = app.runner.snapshot.t
     assert wait_for(lambda: app.runner.snapshot.t > t + 1.0)
     assert app.runner.alive and app.runner.playing
-
-
-def test_html_recording_plays_without_python(
-    other_browser: Browser, scenario: Scenario, tmp_path: Path
-) -> None:
-    from uuv_mujoco.mission import run_mission
-
-    res = run_mission(scenario)
-    html = write_html_recording(res, scenario, tmp_path / "rec.html", speed=20.0, fps=10.0)
-    ctx = other_browser.new_context(viewport={"width": 1000, "height": 700})
-    try:
-        page = ctx.new_page()
-        page.goto(html.as_uri())
-        wait_scene_canvas(page)
-        time.sleep(2.0)
-        img = scene_canvas_pixels(page)
-        assert img.std() > 10.0
-    finally:
-        ctx.close()

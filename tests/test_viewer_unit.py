@@ -215,3 +215,25 @@ def test_replay_of_a_run_directory(scenario: Scenario, tmp_path: Path) -> None:
     )
     src.seek(1e9)
     assert src._make_snapshot().status in ("done", "time_limit")
+
+
+def test_speed_dropdown_follows_a_speed_set_from_python(scenario: Scenario) -> None:
+    from uuv_mujoco.viewer import ViewerApp
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with ViewerApp(scenario, port=port, speed=10.0) as app:
+        assert app.speed_dd.value == "10"
+        app.runner.set_speed(2.0)
+        assert _wait(lambda: app.speed_dd.value == "2"), app.speed_dd.value
+        # A speed between the choices shows the nearest one and is not rounded to it.
+        app.runner.set_speed(30.0)
+        assert _wait(lambda: app.speed_dd.value == "20"), app.speed_dd.value
+        time.sleep(0.3)
+        assert app.runner.speed == 30.0
+        # Choosing in the GUI still sets the speed.
+        app.speed_dd.value = "0.5"
+        assert app.runner.speed == 0.5
+        time.sleep(0.3)
+        assert app.speed_dd.value == "0.5" and app.runner.speed == 0.5

@@ -45,6 +45,8 @@ class _Source(Protocol):
     def toggle_playing(self) -> bool: ...
     def set_playing(self, playing: bool) -> None: ...
     def set_speed(self, speed: float) -> None: ...
+    @property
+    def speed(self) -> float: ...
     def request_step(self, n: int = 1) -> None: ...
     def request_reset(self) -> None: ...
     @property
@@ -99,7 +101,8 @@ class ViewerApp:
             self.runner = SimRunner(scenario, speed=speed, playing=playing)
             self.source = self.runner
         self.scenario = scenario
-        self._speed = float(np.clip(speed, SPEED_MIN, SPEED_MAX))
+        self._speed = float(np.clip(speed, SPEED_MIN, SPEED_MAX))  # last shown in the GUI
+        self._slider_t = 0.0  # last time the render loop put on the replay slider
         check_port_free(host, port)
         self.server = viser.ViserServer(host=host, port=port, verbose=verbose)
         bound = self.server.get_port()
@@ -181,7 +184,7 @@ class ViewerApp:
         self.play_btn.on_click(lambda _: self._on_play())
         self.step_btn.on_click(lambda _: self.source.request_step(1))
         self.reset_btn.on_click(lambda _: self.source.request_reset())
-        self.speed_dd.on_update(lambda _: self.source.set_speed(float(self.speed_dd.value)))
+        self.speed_dd.on_update(lambda _: self._on_speed())
         if self.replay is None:
             sc = self.scenario
             with gui.add_folder("Plan"):
@@ -236,9 +239,15 @@ class ViewerApp:
     def _on_play(self) -> None:
         self.source.toggle_playing()
 
+    def _on_speed(self) -> None:
+        # The render loop showing a speed set from Python (e.g. 3 shown as "2") is not a
+        # request: only a choice that differs from what the current speed shows is.
+        if self.speed_dd.value != self._speed_label(self.source.speed):
+            self.source.set_speed(float(self.speed_dd.value))
+
     def _on_seek(self, _event: object) -> None:
         assert self.replay is not None
-        if not self.replay.seeking_from_render:
+        if threading.current_thread() is not self._render_thread:  # the render loop's not a seek
             self.replay.seek(float(self.time_slider.value))
 
     def _request_replan(self, goal: np.ndarray | None = None) -> None:
@@ -342,12 +351,14 @@ class ViewerApp:
             )
             if self.plan_md.content != md:
                 self.plan_md.content = md
-        if self.replay is not None:
-            self.replay.seeking_from_render = True
-            try:
-                self.time_slider.value = round(snap.t, 2)
-            finally:
-                self.replay.seeking_from_render = False
+        speed = self.source.speed
+        if speed != self._speed:  # changed from Python (a GUI choice already shows)
+            self._speed = speed
+            self.speed_dd.value = self._speed_label(speed)
+        if self.replay is not None and round(snap.t, 2) != self._slider_t:
+            # Only when the time moved, so a seek the client just made is not overwritten.
+            self._slider_t = round(snap.t, 2)
+            self.time_slider.value = self._slider_t
         if snap.log is not None and snap.rows:
             self._update_charts(snap.log[: snap.rows])
 

@@ -120,7 +120,6 @@ class ReplaySource:
         self._t = float(run.log[0, INDEX["t"]]) if len(run.log) else 0.0
         self._t0 = self._t
         self.duration = float(run.log[-1, INDEX["t"]]) if len(run.log) else 0.0
-        self.seeking_from_render = False  # the render loop moving the slider is not a seek
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None

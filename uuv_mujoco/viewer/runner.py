@@ -139,6 +139,10 @@ class SimRunner:
         with self.lock:
             self.req.speed = float(np.clip(speed, SPEED_MIN, SPEED_MAX))
 
+    @property
+    def speed(self) -> float:
+        return self.req.speed
+
     def request_step(self, n: int = 1) -> None:
         with self.lock:
             self.req.playing = False
