@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from control import LOSGuidance, SurgeController
+from control import LOSGuidance
 from planning import PlanStatus
 
 from . import metrics
@@ -120,13 +120,11 @@ class Flight:
         )
         self.pitch_ctrl, self.yaw_ctrl = sc.controller.build()
         lo, hi = self.sim.ctrl_range[0]
-        self.surge = SurgeController(
-            u_d=sc.surge.cruise_speed,
+        self.surge = sc.surge.build(
             tau_min=float(lo),
             tau_max=float(hi),
             xu=self.sim.params.damping_linear[0],
             xuu=self.sim.params.damping_quadratic[0],
-            **{k: v for k, v in (("kp", sc.surge.kp), ("ki", sc.surge.ki)) if v is not None},
         )
         self.log.n = 0
         self.events: list[MissionEvent] = []

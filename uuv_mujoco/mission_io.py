@@ -2,12 +2,7 @@
 
 from __future__ import annotations
 
-import json
-import shutil
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from .log import COLUMNS
 from .mission import MissionResult
@@ -59,20 +54,3 @@ def write_run(out: Path, result: MissionResult, plots: bool = True) -> list[Path
             out / "plots", result.scenario, result.plan.waypoints, result.log.data
         )
     return written
-
-
-def read_run(run_dir: Path) -> dict[str, Any]:
-    """A saved run: the log columns, plan and metrics (for replay in the viewer)."""
-    npz = np.load(run_dir / "trajectory.npz")
-    return {
-        "log": {k: npz[k] for k in COLUMNS if k in npz},
-        "tree_nodes": npz["tree_nodes"],
-        "tree_parents": npz["tree_parents"],
-        "waypoints": npz["waypoints"],
-        "plan": json.loads((run_dir / "plan.json").read_text()),
-        "metrics": json.loads((run_dir / "metrics.json").read_text()),
-    }
-
-
-def copy_file(src: Path, dst: Path) -> None:
-    shutil.copyfile(src, dst)

@@ -166,9 +166,10 @@ class SurgeSettings:
     kp: float | None
     ki: float | None
 
-    def build(self) -> SurgeController:
+    def build(self, **plant: float) -> SurgeController:
+        """The surge loop; ``plant`` passes the vehicle's tau range and drag (tau_min, ...)."""
         kw = {k: v for k, v in (("kp", self.kp), ("ki", self.ki)) if v is not None}
-        return SurgeController(u_d=self.cruise_speed, **kw)
+        return SurgeController(u_d=self.cruise_speed, **kw, **plant)
 
 
 @dataclass(frozen=True)
