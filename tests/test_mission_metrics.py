@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uuv_mujoco.metrics import distance_to_polyline
+from uuv_mujoco.mission.metrics import distance_to_polyline
 
 
 def test_cross_track_is_the_distance_to_the_nearest_segment() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -12,7 +13,8 @@ import pytest
 
 from uuv_mujoco import load_scenario, run_mission
 from uuv_mujoco.cli import main
-from uuv_mujoco.log import COLUMNS
+from uuv_mujoco.mission.log import COLUMNS
+from uuv_mujoco.mission.run_dir import trajectory_csv
 from uuv_mujoco.outputs import csv_text
 from uuv_mujoco.paths import scenarios_dir
 from uuv_mujoco.scenario import scenario_from_dict
@@ -34,6 +36,19 @@ def test_paper_mission_succeeds(paper_result) -> None:
     assert m["theta_max_abs"] < 0.35
     # The flown path follows the plan: no shortcut through an obstacle, no wandering off.
     assert m["path_length_flown"] == pytest.approx(m["path_length_planned"], rel=0.1)
+
+
+# sha256 of the paper mission's trajectory.csv (seed 7, FLC). It changes only when the physics,
+# the controllers or the planner change on purpose; then regenerate it with
+#   uuv-sim run --out /tmp/p --force --quiet --no-plots && sha256sum /tmp/p/trajectory.csv
+# and say why in the commit.
+PAPER_TRAJECTORY_SHA256 = "357aa3da9f403d20520503763c6b8f27e25d5f76a5f34d23625ae269e9077d16"
+
+
+def test_paper_trajectory_is_pinned(paper_result) -> None:
+    text = trajectory_csv(paper_result.log)
+    assert paper_result.seed == 7
+    assert hashlib.sha256(text.encode()).hexdigest() == PAPER_TRAJECTORY_SHA256
 
 
 def test_same_seed_same_trajectory(paper_result) -> None:
@@ -148,7 +163,7 @@ def test_console_script_bad_input_has_no_traceback(tmp_path: Path) -> None:
 
 def test_log_is_preallocated_and_grows_linearly_with_the_time_limit() -> None:
     from uuv_mujoco.mission import Flight
-    from uuv_mujoco.routing import plan_route
+    from uuv_mujoco.mission.routing import plan_route
 
     base = load_scenario(PAPER)
     plan = plan_route(base)

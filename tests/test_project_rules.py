@@ -36,13 +36,139 @@ def test_control_and_planning_know_nothing_of_mujoco_or_viser(pkg: str) -> None:
     assert all(other not in _imports(f) for f in _files(pkg))
 
 
-def test_viser_only_in_the_viewer_and_matplotlib_only_in_plots() -> None:
+def _module_name(path: Path) -> str:
+    rel = path.relative_to(ROOT).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+def _internal_imports(path: Path) -> set[str]:
+    """Absolute names of the uuv_mujoco modules that ``path`` imports (relative or absolute)."""
+    tree = ast.parse(path.read_text())
+    mod = _module_name(path)
+    package = mod if path.name == "__init__.py" else mod.rpartition(".")[0]
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("uuv_mujoco")}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            if not target.startswith("uuv_mujoco"):
+                continue
+            out.add(target)
+            # `from . import frames` names a module, not an attribute.
+            for a in node.names:
+                if (ROOT / Path(*target.split("."), a.name)).with_suffix(".py").is_file() or (
+                    ROOT / Path(*target.split("."), a.name, "__init__.py")
+                ).is_file():
+                    out.add(f"{target}.{a.name}")
+    return out
+
+
+def _area(module: str) -> str:
+    """The subpackage of uuv_mujoco a module belongs to ("" for the top-level modules)."""
+    parts = module.split(".")
+    return (
+        parts[1] if len(parts) > 2 or (len(parts) == 2 and (ROOT / Path(*parts)).is_dir()) else ""
+    )
+
+
+# area -> areas it must not import (the dependency rule; see docs/design.md).
+FORBIDDEN = {
+    "vehicle": {"scenario", "mission", "studies", "envs", "viewer", "currents"},
+    "currents": {"vehicle", "scenario", "mission", "studies", "envs", "viewer"},
+    "scenario": {"mission", "studies", "envs", "viewer"},
+    "mission": {"studies", "envs", "viewer"},
+    "studies": {"viewer", "envs"},
+    "envs": {"studies", "viewer"},
+}
+
+
+def test_each_subpackage_keeps_its_dependency_rule() -> None:
+    bad = []
+    for f in _files("uuv_mujoco"):
+        area = _area(_module_name(f))
+        for target in _internal_imports(f):
+            other = _area(target)
+            if other in FORBIDDEN.get(area, set()):
+                bad.append(f"{f.relative_to(ROOT)} ({area}) imports {target} ({other})")
+    assert not bad, "\n".join(bad)
+
+
+def test_the_rule_walker_sees_relative_imports() -> None:
+    # A check that cannot fail is no check: the walker must resolve these three forms.
+    sim = ROOT / "uuv_mujoco" / "vehicle" / "simulator.py"
+    found = _internal_imports(sim)
+    assert {"uuv_mujoco.frames", "uuv_mujoco.vehicle.kernels", "uuv_mujoco.vehicle.model"} <= found
+    assert _area("uuv_mujoco.vehicle.model") == "vehicle" and _area("uuv_mujoco.frames") == ""
+
+
+def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """A cycle in the import graph, or None. Lazy and TYPE_CHECKING imports count too."""
+    seen: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(n: str) -> list[str] | None:
+        seen[n] = 1
+        stack.append(n)
+        for m in sorted(graph.get(n, ())):
+            # A module importing its own package's __init__ is how re-exports work, not a cycle.
+            if n.startswith(m + "."):
+                continue
+            if seen.get(m) == 1:
+                return [*stack[stack.index(m) :], m]
+            if m not in seen and (found := visit(m)) is not None:
+                return found
+        stack.pop()
+        seen[n] = 2
+        return None
+
+    for n in sorted(graph):
+        if n not in seen and (found := visit(n)) is not None:
+            return found
+    return None
+
+
+def test_no_import_cycles_between_modules() -> None:
+    modules = {_module_name(f) for f in _files("uuv_mujoco")}
+    graph = {
+        _module_name(f): {t for t in _internal_imports(f) if t in modules}
+        for f in _files("uuv_mujoco")
+    }
+    cycle = _find_cycle(graph)
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+    # The detector finds the kind of cycle this layout removed (bench <-> cli).
+    assert _find_cycle({"a.bench": {"a.cli"}, "a.cli": {"a.bench"}}) == [
+        "a.bench",
+        "a.cli",
+        "a.bench",
+    ]
+    assert _find_cycle({"a.x.m": {"a.x"}, "a.x": {"a.x.m"}}) is None
+
+
+def test_viser_only_in_the_viewer_and_matplotlib_only_in_plot_modules() -> None:
     for f in _files("uuv_mujoco"):
         rel = f.relative_to(ROOT).as_posix()
         if "viser" in _imports(f):
             assert rel.startswith("uuv_mujoco/viewer/"), rel
         if "matplotlib" in _imports(f):
-            assert rel == "uuv_mujoco/plots.py", rel
+            assert f.name in ("plots.py",) or f.name.endswith("_plots.py"), rel
+        if "ray" in _imports(f):
+            assert rel.startswith("uuv_mujoco/studies/"), rel
+
+
+def test_modules_stay_small() -> None:
+    for pkg in ("uuv_mujoco", "control", "planning"):
+        for f in _files(pkg):
+            n = len(f.read_text().splitlines())
+            assert n <= 450, f"{f.relative_to(ROOT)} has {n} lines"
 
 
 def test_mujoco_only_in_uuv_mujoco() -> None:
@@ -58,8 +184,16 @@ def test_the_imported_control_is_ours_not_python_control() -> None:
 
 
 def test_hydrodynamics_has_no_mujoco_import() -> None:
-    for name in ("hydrodynamics.py", "forces.py", "reference.py"):
-        assert "mujoco" not in _imports(ROOT / "uuv_mujoco" / name), name
+    for name in ("hydrodynamics.py", "kernels.py", "reference.py"):
+        assert "mujoco" not in _imports(ROOT / "uuv_mujoco" / "vehicle" / name), name
+
+
+def test_the_public_api_is_importable_from_the_top() -> None:
+    from uuv_mujoco import Simulator, VehicleConfig, load_scenario, run_mission
+
+    assert callable(load_scenario) and callable(run_mission)
+    assert Simulator.__module__ == "uuv_mujoco.vehicle.simulator"
+    assert VehicleConfig.__module__ == "uuv_mujoco.vehicle.model"
 
 
 @pytest.mark.slow

@@ -294,10 +294,19 @@ def test_error_names_the_file(tmp_path: Path) -> None:
     assert "paper_mission.toml" in msg
 
 
+def _toml_example(doc: str) -> dict:
+    text = (Path(__file__).resolve().parents[1] / doc).read_text()
+    return tomllib.loads(text.split("```toml\n", 1)[1].split("```", 1)[0])
+
+
 def test_documented_example_loads() -> None:
-    doc = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    example = doc.split("```toml\n", 1)[1].split("```", 1)[0]
+    example = _toml_example("docs/scenario-format.md")
     # Its mesh path is relative to models/scenarios/, where the bundled files live.
-    s = scenario_from_dict(tomllib.loads(example), paths.scenarios_dir(), label="example.toml")
+    s = scenario_from_dict(example, paths.scenarios_dir(), label="example.toml")
     assert s.name == "paper_mission" and len(s.obstacles) == 5
     assert s.controller.build()[0].params.gain_e == 14.9
+
+
+def test_the_readme_example_loads() -> None:
+    s = scenario_from_dict(_toml_example("README.md"), paths.scenarios_dir(), label="readme.toml")
+    assert s.seed == 7 and len(s.obstacles) == 1 and s.planner.max_iterations == 2500

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from uuv_mujoco import frames, paths
-from uuv_mujoco.obstacles import planning_world
 from uuv_mujoco.scenario import load_scenario, scenario_from_dict
-from uuv_mujoco.scene import (
+from uuv_mujoco.scenario.obstacles import planning_world
+from uuv_mujoco.scenario.scene import (
     OBSTACLE_PREFIX,
     compose_spec,
     export_scene,
@@ -22,7 +22,7 @@ from uuv_mujoco.scene import (
     obstacle_contacts,
     obstacle_index,
 )
-from uuv_mujoco.simulator import Simulator
+from uuv_mujoco.vehicle.simulator import Simulator
 
 BUNDLED = sorted(paths.scenarios_dir().glob("*.toml"))
 

@@ -6,8 +6,8 @@ import json
 import math
 from pathlib import Path
 
-from uuv_mujoco import step_response as sr
 from uuv_mujoco.cli import main
+from uuv_mujoco.studies import step_response as sr
 
 
 def test_step_response_command_writes_table_metrics_and_plots(tmp_path: Path) -> None:

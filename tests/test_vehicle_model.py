@@ -60,8 +60,8 @@ def test_mjcf_coefficients_equal_the_papers() -> None:
 
 
 def test_simulator_reads_coefficients_from_the_model() -> None:
-    from uuv_mujoco.hydrodynamics import paper_params
-    from uuv_mujoco.model import VehicleConfig, build_vehicle
+    from uuv_mujoco.vehicle.hydrodynamics import paper_params
+    from uuv_mujoco.vehicle.model import VehicleConfig, build_vehicle
 
     _, params = build_vehicle(VehicleConfig())
     assert params == paper_params()
@@ -71,7 +71,7 @@ def test_simulator_reads_coefficients_from_the_model() -> None:
 
 
 def test_five_dof_set_up_is_built_from_the_same_source() -> None:
-    from uuv_mujoco.model import JOINTS_5DOF, VehicleConfig, build_vehicle
+    from uuv_mujoco.vehicle.model import JOINTS_5DOF, VehicleConfig, build_vehicle
 
     m5, _ = build_vehicle(VehicleConfig(dof=5))
     assert [m5.joint(i).name for i in range(m5.njnt)] == list(JOINTS_5DOF)

@@ -10,10 +10,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uuv_mujoco import callbacks, frames
-from uuv_mujoco.hydrodynamics import added_mass_coriolis, damping, hydrodynamic_force, paper_params
-from uuv_mujoco.model import VehicleConfig
-from uuv_mujoco.simulator import SimulationDivergedError, Simulator
+from uuv_mujoco import frames
+from uuv_mujoco.vehicle import callbacks
+from uuv_mujoco.vehicle.hydrodynamics import (
+    added_mass_coriolis,
+    damping,
+    hydrodynamic_force,
+    paper_params,
+)
+from uuv_mujoco.vehicle.model import VehicleConfig
+from uuv_mujoco.vehicle.simulator import SimulationDivergedError, Simulator
 
 finite = st.floats(-3, 3, allow_nan=False)
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uuv_mujoco.model import VehicleConfig
-from uuv_mujoco.openloop import run_open_loop
-from uuv_mujoco.reference import simulate_reference
-from uuv_mujoco.simulator import Simulator
+from uuv_mujoco.vehicle.model import VehicleConfig
+from uuv_mujoco.vehicle.openloop import run_open_loop
+from uuv_mujoco.vehicle.reference import simulate_reference
+from uuv_mujoco.vehicle.simulator import Simulator
 
 DURATION = 60.0
 KNOTS = np.arange(0.0, DURATION, 0.5)

@@ -229,7 +229,7 @@ def test_replay_time_slider_moves_the_hull(
     other_browser: Browser, scenario: Scenario, tmp_path: Path
 ) -> None:
     from uuv_mujoco.mission import run_mission
-    from uuv_mujoco.mission_io import write_run
+    from uuv_mujoco.mission.run_dir import write_run
 
     run_dir = tmp_path / "run"
     write_run(run_dir, run_mission(scenario), plots=False)

@@ -198,7 +198,7 @@ def test_html_recording_is_self_contained(scenario: Scenario, tmp_path: Path) ->
 
 def test_replay_of_a_run_directory(scenario: Scenario, tmp_path: Path) -> None:
     from uuv_mujoco.mission import run_mission
-    from uuv_mujoco.mission_io import write_run
+    from uuv_mujoco.mission.run_dir import write_run
     from uuv_mujoco.viewer.replay import ReplaySource, load_run
 
     res = run_mission(scenario)

@@ -16,17 +16,16 @@ __all__ = ["MissionResult", "Scenario", "Simulator", "VehicleConfig", "load_scen
 
 if TYPE_CHECKING:
     from .mission import MissionResult, run_mission
-    from .model import VehicleConfig
     from .scenario import Scenario, load_scenario
-    from .simulator import Simulator
+    from .vehicle import Simulator, VehicleConfig
 
 _LAZY = {
     "load_scenario": "scenario",
     "Scenario": "scenario",
     "run_mission": "mission",
     "MissionResult": "mission",
-    "Simulator": "simulator",
-    "VehicleConfig": "model",
+    "Simulator": "vehicle",
+    "VehicleConfig": "vehicle",
 }
 
 

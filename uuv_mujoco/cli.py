@@ -16,16 +16,11 @@ from .errors import UserInputError
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
-def _default_scenario(name: str = "paper_mission") -> Path:
-    from .paths import scenarios_dir
-
-    return scenarios_dir() / f"{name}.toml"
-
-
 def _load(path: str | None, seed: int | None = None, controller: str | None = None):
+    from .paths import default_scenario
     from .scenario import load_scenario
 
-    sc = load_scenario(Path(path) if path else _default_scenario())
+    sc = load_scenario(Path(path) if path else default_scenario())
     return sc.with_overrides(seed=seed, controller=controller)
 
 
@@ -58,7 +53,7 @@ def _progress(quiet: bool):
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .mission import run_mission
-    from .mission_io import write_run
+    from .mission.run_dir import write_run
 
     sc = _load(args.scenario, args.seed, args.controller)
     out = _out(args, f"runs/{sc.name}")
@@ -114,8 +109,8 @@ def _summary(result, out: Path) -> None:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from .mission_io import write_plan
-    from .routing import plan_route
+    from .mission import plan_route
+    from .mission.run_dir import write_plan
 
     sc = _load(args.scenario, args.seed)
     out = _out(args, f"runs/{sc.name}-plan")
@@ -130,7 +125,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from .scene import export_scene
+    from .scenario.scene import export_scene
 
     sc = _load(args.scenario)
     out = _out(args, f"runs/{sc.name}-scene")
@@ -141,8 +136,8 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_open_loop(args: argparse.Namespace) -> int:
-    from .openloop import TRAJECTORY_COLUMNS, read_inputs, run_open_loop
     from .outputs import write_csv
+    from .vehicle.openloop import TRAJECTORY_COLUMNS, read_inputs, run_open_loop
 
     times, inputs = read_inputs(Path(args.inputs))
     if args.model == "reference" and args.dof != 5:
@@ -156,9 +151,9 @@ def cmd_open_loop(args: argparse.Namespace) -> int:
 
 
 def cmd_step_response(args: argparse.Namespace) -> int:
-    from . import step_response as sr
     from .outputs import write_atomic, write_csv, write_json
-    from .plots import plot_step_responses
+    from .studies import step_response as sr
+    from .studies.plots import plot_step_responses
 
     out = _out(args, "runs/step-response")
     results = sr.run_experiment(dof=args.dof, surge_speed=args.surge_speed)
@@ -176,7 +171,7 @@ def cmd_step_response(args: argparse.Namespace) -> int:
 
 
 def cmd_tune_flc(args: argparse.Namespace) -> int:
-    from .tuning import tune_flc
+    from .studies.tuning import tune_flc
 
     out = Path(args.out)
     if out.exists() and not args.force:
@@ -193,7 +188,7 @@ def cmd_tune_flc(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import full_bench
+    from .studies.bench import full_bench
 
     figures = full_bench(quick=args.quick)
     text = json.dumps(figures, indent=2)
@@ -206,9 +201,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    from .paths import default_scenario
     from .viewer import serve
 
-    target = Path(args.target) if args.target else _default_scenario()
+    target = Path(args.target) if args.target else default_scenario()
     if not target.exists():
         raise UserInputError(f"{target}: no such scenario file or run directory")
     serve(target, host=args.host, port=args.port)

@@ -28,3 +28,8 @@ def scene_xml() -> Path:
 
 def scenarios_dir() -> Path:
     return models_dir() / "scenarios"
+
+
+def default_scenario(name: str = "paper_mission") -> Path:
+    """A bundled scenario file (by default the paper mission, the main job)."""
+    return scenarios_dir() / f"{name}.toml"

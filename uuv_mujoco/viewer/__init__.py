@@ -8,17 +8,13 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from ..paths import default_scenario
 from ..scenario import Scenario, load_scenario
-from .app import ViewerApp, ViewerError, check_port_free
+from .app import ViewerApp, check_port_free
+from .errors import ViewerError
 from .recording import write_html_recording
 
 __all__ = ["ViewerApp", "ViewerError", "check_port_free", "serve", "write_html_recording"]
-
-
-def _default_scenario() -> Path:
-    from .. import paths
-
-    return paths.scenarios_dir() / "paper_mission.toml"
 
 
 def serve(
@@ -33,7 +29,7 @@ def serve(
     Prints the URL. With ``block=False`` returns the running app instead.
     """
     if target is None:
-        target = _default_scenario()
+        target = default_scenario()
     if isinstance(target, Scenario):
         app = ViewerApp(target, host=host, port=port)
     else:

@@ -19,10 +19,10 @@ import numpy as np
 import viser
 
 from .. import frames
-from ..errors import UserInputError
-from ..log import INDEX
+from ..mission.log import INDEX
 from ..scenario import Scenario
 from . import geometry
+from .errors import ViewerError
 from .runner import SPEED_MAX, SPEED_MIN, RunnerStats, SimRunner, Snapshot
 from .scene_nodes import MissionScene
 
@@ -30,10 +30,6 @@ RENDER_HZ = 40.0  # scene flush rate; the bar is >= 30 Hz at the browser
 GUI_EVERY = 4  # telemetry/charts every 4th frame (10 Hz): text and plots need no more
 CHART_POINTS = 600  # decimate chart histories to about this many points
 SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "5", "10", "20", "50")
-
-
-class ViewerError(UserInputError):
-    """The viewer cannot start (busy port, bad run directory); one-line message."""
 
 
 class _Source(Protocol):

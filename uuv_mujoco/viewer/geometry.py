@@ -12,8 +12,8 @@ import numpy as np
 import trimesh
 
 from .. import frames, paths
-from ..obstacles import Obstacle
 from ..scenario import Scenario
+from ..scenario.obstacles import Obstacle
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import viser
 
-from ..log import INDEX, MissionLog
-from ..routing import RoutePlan
+from ..mission.log import INDEX, MissionLog
+from ..mission.routing import RoutePlan
 from ..scenario import Scenario
 from . import geometry
 from .scene_nodes import MissionScene

@@ -16,9 +16,10 @@ import numpy as np
 
 from .. import paths
 from ..errors import UserInputError
-from ..log import COLUMNS, INDEX
-from ..routing import RoutePlan
+from ..mission.log import COLUMNS, INDEX
+from ..mission.routing import RoutePlan
 from ..scenario import Scenario, ScenarioError, load_scenario
+from .errors import ViewerError
 from .runner import SPEED_MAX, SPEED_MIN, RunnerStats, Snapshot
 
 
@@ -32,8 +33,6 @@ class SavedRun:
 
 
 def _err(msg: str) -> UserInputError:
-    from .app import ViewerError
-
     return ViewerError(msg)
 
 

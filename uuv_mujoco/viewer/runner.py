@@ -17,9 +17,9 @@ from typing import Literal
 
 import numpy as np
 
-from ..log import INDEX, MissionLog
-from ..mission import Flight
-from ..routing import RoutePlan, plan_route
+from ..mission.flight import Flight
+from ..mission.log import INDEX, MissionLog
+from ..mission.routing import RoutePlan, plan_route
 from ..scenario import Route, Scenario
 
 SPEED_MIN, SPEED_MAX = 0.1, 50.0

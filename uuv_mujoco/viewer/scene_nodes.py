@@ -11,7 +11,7 @@ import numpy as np
 import viser
 
 from .. import frames
-from ..routing import RoutePlan
+from ..mission.routing import RoutePlan
 from ..scenario import Scenario
 from . import geometry
 

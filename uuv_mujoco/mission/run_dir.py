@@ -4,14 +4,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .log import COLUMNS
-from .mission import MissionResult
-from .outputs import write_atomic, write_csv, write_json, write_npz
+from ..outputs import csv_text, write_atomic, write_json, write_npz
+from .log import COLUMNS, MissionLog
+from .result import MissionResult
 from .routing import RoutePlan
 
 TRAJECTORY_CSV_COLUMNS = tuple(
     "t,x,y,z,theta,psi,u,v,w,q,r,tau1,tau5,tau6,psi_d,theta_d,waypoint,phi,p,cross_track".split(",")
 )
+
+
+def trajectory_csv(log: MissionLog) -> str:
+    """The text of ``trajectory.csv``: floats in repr precision, so runs compare byte for byte."""
+    cols = [COLUMNS.index(c) for c in TRAJECTORY_CSV_COLUMNS]
+    return csv_text(TRAJECTORY_CSV_COLUMNS, log.data[:, cols])
 
 
 def write_plan(out: Path, plan: RoutePlan) -> None:
@@ -20,15 +26,14 @@ def write_plan(out: Path, plan: RoutePlan) -> None:
 
 def write_run(out: Path, result: MissionResult, plots: bool = True) -> list[Path]:
     """Everything a run leaves behind; each file is written atomically."""
-    from .scene import export_scene
+    from ..scenario.scene import export_scene
 
     written = []
     write_plan(out, result.plan)
     written.append(out / "plan.json")
     if result.log is not None:
         data = result.log.data
-        cols = [COLUMNS.index(c) for c in TRAJECTORY_CSV_COLUMNS]
-        write_csv(out / "trajectory.csv", TRAJECTORY_CSV_COLUMNS, data[:, cols])
+        write_atomic(out / "trajectory.csv", trajectory_csv(result.log))
         write_npz(
             out / "trajectory.npz",
             **{name: data[:, i] for i, name in enumerate(COLUMNS)},

@@ -14,7 +14,7 @@ from typing import Literal
 import mujoco
 import numpy as np
 
-from . import frames, paths
+from .. import frames, paths
 from .hydrodynamics import HydroParams
 
 Dof = Literal[5, 6]

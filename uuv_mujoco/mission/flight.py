@@ -10,47 +10,19 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
 from control import LOSGuidance
 from planning import PlanStatus
 
+from ..scenario import Scenario
+from ..scenario.scene import compose_spec
+from ..vehicle.simulator import SimulationDivergedError, Simulator
 from . import metrics
 from .log import MissionLog
+from .result import MissionEvent, MissionResult
 from .routing import RoutePlan, plan_route
-from .scenario import Scenario
-from .scene import compose_spec
-from .simulator import SimulationDivergedError, Simulator
-
-
-@dataclass
-class MissionEvent:
-    time: float
-    kind: str  # "waypoint", "contact", "diverged", "time_limit", "done"
-    detail: dict[str, Any] = field(default_factory=dict)
-
-
-@dataclass
-class MissionResult:
-    scenario: Scenario
-    seed: int
-    plan: RoutePlan
-    log: MissionLog | None
-    events: list[MissionEvent]
-    metrics: dict[str, Any]
-    geom_names: dict[int, str] = field(default_factory=dict)
-
-    @property
-    def success(self) -> bool:
-        return bool(self.metrics.get("success"))
-
-    @property
-    def failure_reason(self) -> str | None:
-        return self.metrics.get("failure")
-
 
 ProgressFn = Callable[[float, float], None]
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from planning import PlanStatus, path_length, simplify_path
 
-from .scenario import Scenario
+from ..scenario import Scenario
 
 
 @dataclass

@@ -15,8 +15,9 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from . import callbacks, frames
-from .forces import make_kernel_5dof, make_kernel_5dof_paper_exact, make_kernel_6dof
+from .. import frames
+from . import callbacks
+from .kernels import make_kernel_5dof, make_kernel_5dof_paper_exact, make_kernel_6dof
 from .model import ACTUATORS, HULL_BODY, VehicleConfig, build_vehicle
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserInputError
+from ..errors import UserInputError
 from .model import VehicleConfig, build_vehicle
 from .reference import simulate_reference
 from .simulator import Simulator

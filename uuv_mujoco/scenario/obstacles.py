@@ -18,20 +18,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from planning import PlanningProblem, World
 
-from . import frames
-from .scenario_schema import MeshFile, ObstacleFile, RandomFieldFile
+from .. import frames
+from .errors import FieldError
+from .schema import MeshFile, ObstacleFile, RandomFieldFile
 
 FloatArray = NDArray[np.float64]
 SUPPORTED_MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
-
-
-class ObstacleError(ValueError):
-    """A bad obstacle; ``loc`` is the scenario field path (e.g. ``obstacles[3].file``)."""
-
-    def __init__(self, loc: str, message: str) -> None:
-        super().__init__(f"{loc}: {message}")
-        self.loc = loc
-        self.message = message
 
 
 def _frozen(a: ArrayLike, dtype: type = np.float64) -> NDArray:
@@ -83,24 +75,24 @@ class Obstacle:
 
 # ---- mesh files ---------------------------------------------------------------------------
 def load_mesh_file(path: Path, loc: str) -> trimesh.Trimesh:
-    """Read a mesh with trimesh; every failure is an ObstacleError naming the file."""
+    """Read a mesh with trimesh; every failure is an FieldError naming the file."""
     if path.suffix.lower() not in SUPPORTED_MESH_SUFFIXES:
-        raise ObstacleError(
+        raise FieldError(
             loc,
             f"unsupported mesh format {path.suffix or '(none)'!r} for {path} "
             f"(supported: {', '.join(SUPPORTED_MESH_SUFFIXES)})",
         )
     if not path.is_file():
-        raise ObstacleError(loc, f"mesh file not found: {path}")
+        raise FieldError(loc, f"mesh file not found: {path}")
     try:
         mesh = trimesh.load(str(path), force="mesh", process=True)
     except Exception as exc:  # trimesh raises many types on bad input; all mean "unreadable"
         why = " ".join(str(exc).split())[:200]
-        raise ObstacleError(loc, f"cannot read mesh {path}: {type(exc).__name__}: {why}") from None
+        raise FieldError(loc, f"cannot read mesh {path}: {type(exc).__name__}: {why}") from None
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) < 3:
-        raise ObstacleError(loc, f"mesh {path} is empty (no triangles)")
+        raise FieldError(loc, f"mesh {path} is empty (no triangles)")
     if not np.all(np.isfinite(mesh.vertices)):
-        raise ObstacleError(loc, f"mesh {path} has non-finite vertices")
+        raise FieldError(loc, f"mesh {path} has non-finite vertices")
     return mesh
 
 
@@ -116,7 +108,7 @@ def _mesh_obstacle(
     faces = np.asarray(mesh.faces, dtype=np.int64)
     extent = local.max(axis=0) - local.min(axis=0)
     if np.sort(extent)[1] <= 1e-9:  # flat in two axes: a line, nothing to collide with
-        raise ObstacleError(f"{loc}.file", f"mesh {path} is degenerate (zero extent)")
+        raise FieldError(f"{loc}.file", f"mesh {path} is degenerate (zero extent)")
     R = frames.rotation_ned_from_euler(*np.radians(spec.orientation_deg))
     pos = np.asarray(spec.position, dtype=float)
     watertight = bool(mesh.is_watertight)
@@ -225,7 +217,7 @@ def random_field(
                     out.append(ob)
                     break
             else:
-                raise ObstacleError(
+                raise FieldError(
                     f"random_field.{kind}",
                     f"could not place {kind}[{k}] clear of keep_out = {spec.keep_out} m",
                 )

@@ -16,8 +16,8 @@ import numpy as np
 from control import FuzzyController, PDController, SurgeController
 from control.step_metrics import itae_objective, step_metrics
 
-from .model import VehicleConfig
-from .simulator import Simulator
+from ..vehicle.model import VehicleConfig
+from ..vehicle.simulator import Simulator
 
 PSI_STEP = 0.57
 THETA_STEP = 0.52

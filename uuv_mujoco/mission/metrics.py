@@ -6,13 +6,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..scenario.obstacles import planning_world
 from .log import MissionLog
-from .obstacles import planning_world
+from .result import MissionEvent
 
 if TYPE_CHECKING:
-    from .mission import MissionEvent
+    from ..scenario import Scenario
     from .routing import RoutePlan
-    from .scenario import Scenario
 
 SATURATION_TOL = 1e-6
 

@@ -1,7 +1,7 @@
 """The paper's hydrodynamic terms (Eq. 12-13) in Fossen's matrix form, as pure functions.
 
 No MuJoCo here: these are the readable definitions that the fast per-step kernels in
-``forces.py`` are tested against. Vectors are in the body frame FRD, ordered
+``kernels.py`` are tested against. Vectors are in the body frame FRD, ordered
 [surge, sway, heave, roll, pitch, yaw]. Velocities are relative to the water,
 nu_r = nu - nu_current, where a constant current is zero by default.
 """

@@ -13,8 +13,8 @@ from collections.abc import Callable
 
 import mujoco
 
-from .model import VehicleConfig
-from .simulator import Simulator
+from ..vehicle.model import VehicleConfig
+from ..vehicle.simulator import Simulator
 
 BARE_DT = 0.002
 
@@ -92,12 +92,11 @@ def vehicle_bench(seconds: float = 20.0, rounds: int = 5) -> dict[str, object]:
 
 def mission_bench(rounds: int = 3) -> dict[str, float]:
     """The closed-loop paper mission against bare mj_step, side by side; plus its wall time."""
-    from .cli import _default_scenario
-    from .mission import Flight, run_mission
-    from .routing import plan_route
-    from .scenario import load_scenario
+    from ..mission import Flight, plan_route, run_mission
+    from ..paths import default_scenario
+    from ..scenario import load_scenario
 
-    sc = load_scenario(_default_scenario())
+    sc = load_scenario(default_scenario())
     plan = plan_route(sc)
     flight = Flight(sc, plan)
     steps = [0]
@@ -133,7 +132,7 @@ def _long_mission_scaling(sc, plan, rounds: int = 2) -> dict[str, float]:
 
     import numpy as np
 
-    from .mission import Flight
+    from ..mission import Flight
 
     back = plan.waypoints[::-1][1:]
     legs = [plan.waypoints] + [back if i % 2 == 0 else plan.waypoints[1:] for i in range(9)]

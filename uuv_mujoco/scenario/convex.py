@@ -38,7 +38,7 @@ def cache_dir() -> Path:
 
 def bundled_cache_dir() -> Path:
     """Read-only parts for the bundled obstacle meshes (models/obstacles/convex_parts)."""
-    from .paths import models_dir
+    from ..paths import models_dir
 
     return models_dir() / "obstacles" / "convex_parts"
 

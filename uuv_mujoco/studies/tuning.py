@@ -17,10 +17,10 @@ from scipy.optimize import differential_evolution
 
 from control import FuzzyController
 
+from ..outputs import write_atomic
+from ..vehicle.model import VehicleConfig
+from ..vehicle.simulator import Simulator
 from . import step_response as sr
-from .model import VehicleConfig
-from .outputs import write_atomic
-from .simulator import Simulator
 
 BOUNDS = [(0.5, 30.0), (0.1, 30.0)]  # gain_e, gain_de
 

@@ -18,10 +18,11 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from . import convex, frames
-from .model import VehicleConfig, configure_spec, load_spec
+from .. import frames
+from ..vehicle.model import VehicleConfig, configure_spec, load_spec
+from . import convex
 from .obstacles import Obstacle
-from .scenario import Scenario
+from .settings import Scenario
 
 OBSTACLE_PREFIX = "obstacle/"
 WATER_SURFACE = "water_surface"

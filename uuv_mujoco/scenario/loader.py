@@ -1,0 +1,263 @@
+"""Scenario files (TOML): load, validate, and freeze into a ``Scenario``.
+
+The file schema is ``schema.ScenarioFile`` (pydantic). Loading then resolves what the schema
+cannot check alone: mesh files (relative to the scenario file), the seeded random field, the
+FLC parameter file, and that the start, goal and waypoints are valid states. Every failure
+is a ``ScenarioError`` whose message is one line naming the file and field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import tomllib
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from control import FuzzyController, PDController
+
+from ..vehicle.model import load_spec, read_params_from_spec
+from . import obstacles as obs
+from . import settings as st
+from .errors import FieldError, ScenarioError, ScenarioWarning, format_validation, one_line
+from .schema import ScenarioFile
+from .settings import FloatArray, Scenario, frozen_array
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a TOML scenario; raise ``ScenarioError`` (one line) on bad input."""
+    p = Path(path)
+    label = str(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise ScenarioError(f"{label}: file not found") from None
+    except OSError as exc:
+        raise ScenarioError(f"{label}: cannot read: {exc.strerror or exc}") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{label}: not a UTF-8 text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{label}: invalid TOML: {one_line(str(exc))}") from None
+    return _build(data, p.resolve().parent, label, source=p, default_name=p.stem)
+
+
+def scenario_from_dict(
+    data: Mapping[str, Any], base_dir: str | Path = ".", label: str = "<scenario>"
+) -> Scenario:
+    """Validate a scenario given as a dict (the parsed TOML); mesh paths relative to base_dir."""
+    return _build(data, Path(base_dir).resolve(), label, source=None, default_name="scenario")
+
+
+def _build(
+    data: Any, base_dir: Path, label: str, source: Path | None, default_name: str
+) -> Scenario:
+    try:
+        f = ScenarioFile.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(f"{label}: {format_validation(exc)}") from None
+    try:
+        return _resolve(f, base_dir, label, source, default_name)
+    except FieldError as exc:
+        raise ScenarioError(f"{label}: {exc.loc}: {exc.message}") from None
+    except RecursionError:
+        raise ScenarioError(f"{label}: input nested too deeply") from None
+
+
+def _resolve(
+    f: ScenarioFile, base_dir: Path, label: str, source: Path | None, default_name: str
+) -> Scenario:
+    ws = st.Workspace(
+        frozen_array([f.workspace.x[0], f.workspace.y[0], f.workspace.depth[0]]),
+        frozen_array([f.workspace.x[1], f.workspace.y[1], f.workspace.depth[1]]),
+    )
+    ini = f.vehicle.initial
+    initial = st.InitialState(
+        position=None if ini.position is None else frozen_array(ini.position),
+        psi=None if ini.psi_deg is None else math.radians(ini.psi_deg),
+        theta=math.radians(ini.theta_deg),
+        u=float(ini.u),
+    )
+    if f.route.waypoints is not None:
+        wps = [np.array(w, dtype=float) for w in f.route.waypoints]
+        if initial.position is not None:
+            wps.insert(0, np.array(initial.position))
+        if len(wps) < 2:
+            raise FieldError(
+                "route.waypoints", "needs at least 2 points (or 1 with vehicle.initial.position)"
+            )
+        path = frozen_array(wps)
+        route = st.Route(start=path[0], goal=path[-1], waypoints=path)
+    else:
+        route = st.Route(start=frozen_array(f.route.start), goal=frozen_array(f.route.goal))
+
+    found_warnings: list[str] = []
+    records = [
+        obs.resolve_obstacle(i, o, base_dir, f"obstacles[{i}]", found_warnings)
+        for i, o in enumerate(f.obstacles)
+    ]
+    if f.random_field is not None:
+        keep = [route.start, route.goal] + (
+            [] if route.waypoints is None else list(route.waypoints)
+        )
+        records += obs.random_field(
+            f.random_field, len(records), ws.bounds_min, ws.bounds_max, keep
+        )
+
+    pl = f.planner
+    planner = st.PlannerSettings(
+        algorithm=pl.algorithm,
+        time_budget_s=float(pl.time_budget_s),
+        max_iterations=pl.max_iterations,
+        range=float(pl.range),
+        goal_bias=float(pl.goal_bias),
+        vehicle_radius=float(pl.vehicle_radius),
+        clearance=float(pl.clearance),
+        pitch_limit=math.radians(pl.pitch_limit_deg),
+        simplify=pl.simplify,
+        min_segment=float(pl.min_segment),
+    )
+    overrides = tuple(
+        (name, tuple(float(x) for x in (v if isinstance(v, list) else [v])))
+        for name, v in sorted(f.vehicle.overrides.items())
+    )
+    scenario = Scenario(
+        name=f.name or default_name,
+        description=f.description,
+        seed=f.seed,
+        vehicle=st.VehicleSettings(f.vehicle.dof, f.vehicle.restoring, overrides, initial),
+        current_ned=frozen_array(f.current.velocity_ned),
+        workspace=ws,
+        route=route,
+        obstacles=tuple(records),
+        planner=planner,
+        guidance=st.GuidanceSettings(
+            f.guidance.mode,
+            float(f.guidance.acceptance_radius),
+            float(f.guidance.lookahead),
+            f.guidance.switch_on_pass,
+        ),
+        controller=_controller(f, base_dir),
+        surge=st.SurgeSettings(float(f.surge.cruise_speed), f.surge.kp, f.surge.ki),
+        timing=st.TimingSettings(
+            float(f.timing.control_dt),
+            float(f.timing.physics_dt),
+            f.timing.integrator,
+            float(f.timing.time_limit),
+        ),
+        source=source,
+        base_dir=base_dir,
+        warnings=tuple(found_warnings),
+    )
+    _check_vehicle(scenario)
+    _check_states(scenario, f)
+    for w in found_warnings:
+        warnings.warn(f"{label}: {w}", ScenarioWarning, stacklevel=4)
+    return scenario
+
+
+def _controller(f: ScenarioFile, base_dir: Path) -> st.ControllerSettings:
+    c = f.controller
+    if c.params_file is not None:
+        path = base_dir / c.params_file
+        loc = "controller.params_file"
+        try:
+            tables = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise FieldError(loc, f"file not found: {path}") from None
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise FieldError(loc, f"cannot read {path}: {one_line(str(exc))}") from None
+        if not (
+            isinstance(tables, dict)
+            and all(isinstance(tables.get(k), dict) for k in ("pitch", "yaw"))
+        ):
+            raise FieldError(loc, f"{path} must be a JSON object with 'pitch' and 'yaw' tables")
+        base = {"pitch": tables["pitch"], "yaw": tables["yaw"]}
+        base_loc = loc
+    else:
+        make = {
+            "calibrated": (FuzzyController.calibrated_pitch, FuzzyController.calibrated_yaw),
+            "paper": (FuzzyController.paper_pitch, FuzzyController.paper_yaw),
+        }[c.preset]
+        base = {"pitch": make[0]().to_params(), "yaw": make[1]().to_params()}
+        base_loc = "controller.preset"
+    flc: dict[str, Mapping[str, Any]] = {}
+    for axis in ("pitch", "yaw"):
+        extra = getattr(c.flc, axis)
+        params = {**base[axis], **extra}
+        try:
+            flc[axis] = MappingProxyType(FuzzyController.from_params(params).to_params())
+        except (ValueError, TypeError) as exc:
+            where = f"controller.flc.{axis}" if extra else f"{base_loc} ({axis})"
+            raise FieldError(where, one_line(str(exc))) from None
+    pd_defaults = {"pitch": PDController.paper_pitch(), "yaw": PDController.paper_yaw()}
+    pd: dict[str, Mapping[str, Any]] = {}
+    for axis, d in pd_defaults.items():
+        given = getattr(c.pd, axis)
+        pd[axis] = MappingProxyType(
+            {
+                "kp": d.kp if given.kp is None else float(given.kp),
+                "kd": d.kd if given.kd is None else float(given.kd),
+                "limit": d.limit if given.limit is None else float(given.limit),
+                "wrap_error": d.wrap_error,
+                "name": f"pd_{axis}",
+            }
+        )
+    return st.ControllerSettings(c.type, flc["pitch"], flc["yaw"], pd["pitch"], pd["yaw"])
+
+
+def _check_vehicle(s: Scenario) -> None:
+    # Overrides must still give a physical vehicle (positive added mass, damping >= 0).
+
+    if not s.vehicle.overrides:
+        return
+    spec = load_spec(scene=False)
+    for name, data in s.vehicle.overrides:
+        spec.numeric(name).data = list(data)
+    try:
+        read_params_from_spec(spec, s.vehicle_config())
+    except ValueError as exc:
+        raise FieldError("vehicle.overrides", one_line(str(exc))) from None
+
+
+def _check_states(s: Scenario, f: ScenarioFile) -> None:
+    """Start, goal, waypoints and initial position must be valid states (planner's checker)."""
+    planned = s.route.planned
+    # Fixed waypoints are not planned, so only the vehicle itself (no clearance) must fit.
+    problem = s.planning_problem(clearance=None if planned else 0.0)
+    points: list[tuple[str, FloatArray]]
+    if planned:
+        points = [("route.start", s.route.start), ("route.goal", s.route.goal)]
+    else:
+        assert s.route.waypoints is not None
+        off = 1 if f.vehicle.initial.position is not None else 0
+        points = [(f"route.waypoints[{i - off}]", p) for i, p in enumerate(s.route.waypoints)]
+        if off:
+            points[0] = ("vehicle.initial.position", s.route.waypoints[0])
+    if planned and s.vehicle.initial.position is not None:
+        points.append(("vehicle.initial.position", s.vehicle.initial.position))
+    for loc, p in points:
+        why = problem.explain_invalid_state(p)
+        if why is not None:
+            raise FieldError(loc, f"{_fmt_point(p)} is {_name_obstacles(why, s)}")
+
+
+def _fmt_point(p: FloatArray) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in p) + ")"
+
+
+def _name_obstacles(why: str, s: Scenario) -> str:
+    def sub(m: re.Match[str]) -> str:
+        i = int(m.group(1))
+        ob = s.obstacles[i] if 0 <= i < len(s.obstacles) else None
+        return m.group(0) + (f" {ob.name!r} [{ob.source}]" if ob is not None else "")
+
+    return re.sub(r"obstacle (\d+) \(\w+\)", sub, why)

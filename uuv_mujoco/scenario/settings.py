@@ -1,0 +1,219 @@
+"""The frozen in-memory scenario: SI units, radians, NED positions (z = depth, down).
+
+``loader.load_scenario`` builds a ``Scenario`` from a file; the settings' ``build`` methods
+make the planner, controllers and surge loop they describe.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from control import FuzzyController, PDController, SurgeController
+from planning import RRT, PlanningProblem, RRTStar
+
+from ..vehicle.model import VehicleConfig
+from . import obstacles as obs
+from .errors import ScenarioError
+
+FloatArray = NDArray[np.float64]
+
+
+def frozen_array(v: Any) -> FloatArray:
+    a = np.array(v, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class InitialState:
+    position: FloatArray | None  # NED; None: the route start
+    psi: float | None  # rad; None: toward the first waypoint
+    theta: float  # rad, > 0 nose up
+    u: float  # m/s
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleSettings:
+    dof: Literal[5, 6]
+    restoring: Literal["literal", "stable"] | None
+    overrides: tuple[tuple[str, tuple[float, ...]], ...]  # MJCF numeric name -> data
+    initial: InitialState
+
+
+@dataclass(frozen=True, eq=False)
+class Workspace:
+    bounds_min: FloatArray  # (x_min, y_min, min_depth)
+    bounds_max: FloatArray  # (x_max, y_max, seabed_depth)
+
+    @property
+    def min_depth(self) -> float:
+        return float(self.bounds_min[2])
+
+    @property
+    def seabed_depth(self) -> float:
+        return float(self.bounds_max[2])
+
+
+@dataclass(frozen=True, eq=False)
+class Route:
+    """start and goal; ``waypoints`` is the fixed path (start first, goal last) or None to plan."""
+
+    start: FloatArray
+    goal: FloatArray
+    waypoints: FloatArray | None = None
+
+    @property
+    def planned(self) -> bool:
+        return self.waypoints is None
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    algorithm: Literal["rrt", "rrt_star"]
+    time_budget_s: float
+    max_iterations: int | None
+    range: float
+    goal_bias: float
+    vehicle_radius: float
+    clearance: float
+    pitch_limit: float  # rad
+    simplify: bool
+    min_segment: float
+
+    def build(self) -> RRT | RRTStar:
+        cls = RRTStar if self.algorithm == "rrt_star" else RRT
+        return cls(
+            range=self.range,
+            goal_bias=self.goal_bias,
+            max_time=self.time_budget_s,
+            max_iterations=self.max_iterations,
+        )
+
+
+@dataclass(frozen=True)
+class GuidanceSettings:
+    mode: Literal["point", "lookahead"]
+    acceptance_radius: float
+    lookahead: float
+    switch_on_pass: bool
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Both controllers' resolved parameters, so ``--controller`` can switch between them."""
+
+    type: Literal["flc", "pd"]
+    flc_pitch: Mapping[str, Any]  # FuzzyController.from_params tables
+    flc_yaw: Mapping[str, Any]
+    pd_pitch: Mapping[str, Any]  # PDController keyword arguments
+    pd_yaw: Mapping[str, Any]
+
+    def build(self) -> tuple[FuzzyController | PDController, FuzzyController | PDController]:
+        """(pitch controller, yaw controller) for ``type``."""
+        if self.type == "flc":
+            return (
+                FuzzyController.from_params(dict(self.flc_pitch)),
+                FuzzyController.from_params(dict(self.flc_yaw)),
+            )
+        return PDController(**self.pd_pitch), PDController(**self.pd_yaw)
+
+
+@dataclass(frozen=True)
+class SurgeSettings:
+    cruise_speed: float
+    kp: float | None
+    ki: float | None
+
+    def build(self, **plant: float) -> SurgeController:
+        """The surge loop; ``plant`` passes the vehicle's tau range and drag (tau_min, ...)."""
+        kw = {k: v for k, v in (("kp", self.kp), ("ki", self.ki)) if v is not None}
+        return SurgeController(u_d=self.cruise_speed, **kw, **plant)
+
+
+@dataclass(frozen=True)
+class TimingSettings:
+    control_dt: float
+    physics_dt: float
+    integrator: Literal["RK4", "Euler", "implicitfast"]
+    time_limit: float
+
+    @property
+    def substeps(self) -> int:
+        return round(self.control_dt / self.physics_dt)
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    name: str
+    description: str
+    seed: int  # planner seed
+    vehicle: VehicleSettings
+    current_ned: FloatArray
+    workspace: Workspace
+    route: Route
+    obstacles: tuple[obs.Obstacle, ...]
+    planner: PlannerSettings
+    guidance: GuidanceSettings
+    controller: ControllerSettings
+    surge: SurgeSettings
+    timing: TimingSettings
+    source: Path | None = None  # the scenario file, if loaded from one
+    base_dir: Path = field(default_factory=Path.cwd)
+    warnings: tuple[str, ...] = ()
+
+    def with_overrides(
+        self, seed: int | None = None, controller: Literal["flc", "pd"] | None = None
+    ) -> Scenario:
+        """A copy with the CLI's ``--seed`` / ``--controller`` applied (None keeps the file's)."""
+        out = self
+        if seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+                raise ScenarioError(f"{self.label}: seed: must be an integer >= 0, got {seed!r}")
+            out = dataclasses.replace(out, seed=seed)
+        if controller is not None:
+            if controller not in ("flc", "pd"):
+                raise ScenarioError(
+                    f"{self.label}: controller.type: must be 'flc' or 'pd', got {controller!r}"
+                )
+            out = dataclasses.replace(
+                out, controller=dataclasses.replace(out.controller, type=controller)
+            )
+        return out
+
+    @property
+    def label(self) -> str:
+        return str(self.source) if self.source is not None else self.name
+
+    def vehicle_config(self) -> VehicleConfig:
+        return VehicleConfig(
+            dof=self.vehicle.dof,
+            physics_dt=self.timing.physics_dt,
+            integrator=self.timing.integrator,
+            restoring=self.vehicle.restoring,
+            overrides=self.vehicle.overrides,
+        )
+
+    def initial_position(self) -> FloatArray:
+        p = self.vehicle.initial.position
+        return p if p is not None else self.route.start
+
+    def planning_problem(self, clearance: float | None = None) -> PlanningProblem:
+        """The planner's problem: route start -> goal among the obstacles, in the workspace."""
+        p = self.planner
+        return obs.planning_problem(
+            self.obstacles,
+            self.route.start,
+            self.route.goal,
+            self.workspace.bounds_min,
+            self.workspace.bounds_max,
+            p.vehicle_radius,
+            p.clearance if clearance is None else clearance,
+            p.pitch_limit,
+        )

@@ -1,0 +1,1 @@
+"""Studies built on missions and the vehicle: the step response, tuning, the benchmark."""
