@@ -4,6 +4,7 @@ Not to be confused with the ``control`` distribution (python-control): this pack
 project's own; ``control.FuzzyController`` exists only here.
 
     from control import FuzzyController, PDController, LOSGuidance, SurgeController, wrap_angle
+    LOSGuidance(waypoints, mode="lookahead", law="alos")  # or "ilos"; "los" is the default
 """
 
 from control.angles import wrap_angle
@@ -15,6 +16,14 @@ from control.fuzzy import (
     benchmark_eval_us,
 )
 from control.los import DEFAULT_ACCEPTANCE_RADIUS, DEFAULT_LOOKAHEAD, LOSCommand, LOSGuidance
+from control.los_laws import (
+    DEFAULT_ALPHA_MAX,
+    DEFAULT_BETA_MAX,
+    DEFAULT_DESIGN_SPEED,
+    LAWS,
+    ALOSLaw,
+    ILOSLaw,
+)
 from control.pd import FilteredDifference, PDController, error_rate
 from control.surge import DEFAULT_TAU1_LIMIT, SurgeController
 
@@ -22,11 +31,17 @@ __all__ = [
     "CALIBRATED_PITCH_SCALING",
     "CALIBRATED_YAW_SCALING",
     "DEFAULT_ACCEPTANCE_RADIUS",
+    "DEFAULT_ALPHA_MAX",
+    "DEFAULT_BETA_MAX",
+    "DEFAULT_DESIGN_SPEED",
     "DEFAULT_LOOKAHEAD",
     "DEFAULT_TAU1_LIMIT",
+    "LAWS",
     "RULE_TABLE",
+    "ALOSLaw",
     "FilteredDifference",
     "FuzzyController",
+    "ILOSLaw",
     "LOSCommand",
     "LOSGuidance",
     "PDController",

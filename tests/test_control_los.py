@@ -137,3 +137,19 @@ def test_bad_waypoints_raise() -> None:
         LOSGuidance(np.zeros((2, 2)))
     with pytest.raises(ValueError):
         LOSGuidance([(0, 0, 0)], mode="pure")
+
+
+def test_the_goal_is_reached_only_within_the_acceptance_radius() -> None:
+    # Passing an intermediate waypoint's plane 10 m off switches it; the goal's does not.
+    g = LOSGuidance([[50.0, 0.0, 5.0], [100.0, 0.0, 5.0]], acceptance_radius=3.0, start=(0, 0, 5))
+    assert g.update((51.0, 10.0, 5.0)).waypoint_index == 1
+    cmd = g.update((101.0, 10.0, 5.0))
+    assert not cmd.done and cmd.waypoint_index == 1
+    # Overshot: it now points back at the goal (south-west of the position), in both modes.
+    assert math.pi / 2 < abs(cmd.psi_d) <= math.pi
+    look = LOSGuidance([[100.0, 0.0, 5.0]], mode="lookahead", start=(0, 0, 5))
+    c = look.update((104.0, 10.0, 5.0))
+    assert not c.done and c.psi_d == pytest.approx(math.atan2(-10.0, -4.0))
+    assert g.update((100.5, 1.0, 5.0)).done  # within 3 m
+    old = LOSGuidance([[100.0, 0.0, 5.0]], start=(0, 0, 5), goal_on_pass=True)
+    assert old.update((101.0, 10.0, 5.0)).done

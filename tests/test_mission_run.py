@@ -67,8 +67,14 @@ def test_harder_scenarios_succeed_without_contact(name: str) -> None:
 
 
 def test_pd_controller_also_flies_the_mission() -> None:
+    # The paper's PD reaches every waypoint without a contact, but its overshoot at the
+    # reef takes the hull's bounding sphere inside the planned 1 m clearance: the verdict
+    # says so (clearance is part of success).
     m = run_mission(load_scenario(PAPER).with_overrides(controller="pd")).metrics
-    assert m["success"], m["failure"]
+    assert m["contacts"] == 0 and len(m["waypoints_reached"]) == m["waypoints_total"]
+    v = m["clearance_violations"]
+    assert not m["success"] and m["failure"].startswith("clearance broken") and v["count"] > 0
+    assert 0 < v["worst_depth"] < 0.5 and m["min_clearance"] == -v["worst_depth"]
 
 
 def _wall_scenario(tmp_path: Path) -> Path:

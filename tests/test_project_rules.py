@@ -106,7 +106,7 @@ def test_the_rule_walker_sees_relative_imports() -> None:
     # A check that cannot fail is no check: the walker must resolve these three forms.
     sim = ROOT / "uuv_mujoco" / "vehicle" / "simulator.py"
     found = _internal_imports(sim)
-    assert {"uuv_mujoco.frames", "uuv_mujoco.vehicle.kernels", "uuv_mujoco.vehicle.model"} <= found
+    assert {"uuv_mujoco.frames", "uuv_mujoco.vehicle.backends", "uuv_mujoco.vehicle.model"} <= found
     assert _area("uuv_mujoco.vehicle.model") == "vehicle" and _area("uuv_mujoco.frames") == ""
 
 

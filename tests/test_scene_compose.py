@@ -108,7 +108,8 @@ def test_export_loads_in_plain_mujoco(tmp_path: Path) -> None:
         "d = mujoco.MjData(m)\n"
         "mujoco.mj_step(m, d, 100)\n"
         "assert not any(w.number for w in d.warning)\n"
-        "assert 'uuv_mujoco' not in sys.modules\n"
+        # Only the plugin's loader (the mujoco.plugins entry point) comes from this package.
+        "assert m.nplugin == 1 and 'uuv_mujoco.scenario' not in sys.modules\n"
         "print(m.nq, m.ngeom)\n"
     )
     out = subprocess.run(

@@ -16,15 +16,18 @@ MODELS = ROOT / "models" / "uuv"
 
 @pytest.mark.parametrize("name", ["uuv.xml", "scene.xml"])
 def test_compiles_and_steps_in_plain_mujoco(name: str) -> None:
-    # A fresh interpreter that imports only mujoco: the model needs nothing of ours.
+    # A fresh interpreter that imports only mujoco: the mujoco.plugins entry point loads
+    # the hydrodynamics plugin, and nothing else of ours is needed. The hull floats.
     code = (
         "import mujoco, sys\n"
         f"m = mujoco.MjModel.from_xml_path({str(MODELS / name)!r})\n"
         "d = mujoco.MjData(m)\n"
         "mujoco.mj_resetDataKeyframe(m, d, 0)\n"
+        "z0 = d.qpos[2]\n"
         "while d.time < 1.0: mujoco.mj_step(m, d)\n"
         "assert not any(w.number for w in d.warning), [w.number for w in d.warning]\n"
-        "assert 'uuv_mujoco' not in sys.modules\n"
+        "assert m.nplugin == 1 and abs(d.qpos[2] - z0) < 1e-9, d.qpos[2]\n"
+        "assert 'uuv_mujoco.vehicle.simulator' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd="/")
 
@@ -54,9 +57,9 @@ def test_mjcf_coefficients_equal_the_papers() -> None:
     assert (Xuu, Yvv, Zww, Mqq, Nrr) == (100, 200, 200, 100, 100)
     assert num("hydro_weight") == num("hydro_buoyancy") == [1813]
     assert num("hydro_z_gravity") == num("hydro_z_buoyancy") == [0.01]
-    # Rigid inertia plus the documented added inertia make m55 = m66 = 80.
+    # The body carries rigid plus rotational added inertia: m55 = m66 = 80 (the plugin checks).
     inertia = m.body("hull").inertia
-    assert inertia[1] + 40 == pytest.approx(m55) and inertia[2] + 40 == pytest.approx(m66)
+    assert inertia[1] == pytest.approx(m55) and inertia[2] == pytest.approx(m66)
 
 
 def test_simulator_reads_coefficients_from_the_model() -> None:

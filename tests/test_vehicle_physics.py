@@ -116,7 +116,7 @@ def test_six_dof_accelerations_equal_fossens_equations(nu, phi, theta, psi, tau)
     with Simulator(VehicleConfig(dof=6)) as sim:
         sim.reset((0, 0, 5), theta=theta, psi=psi, phi=phi, body_velocity=v)
         sim.data.ctrl[:] = tau
-        callbacks.forward(sim.model, sim.data)
+        sim.forward()
         R = frames.rotation_ned_from_quat_mj(sim.data.qpos[3:7])
         a_ned = frames.mj_to_ned(sim.data.qacc[:3])
         w = v[3:]
@@ -136,7 +136,7 @@ def test_added_mass_sets_the_initial_acceleration() -> None:
     with Simulator(VehicleConfig(dof=5)) as sim:
         sim.reset((0, 0, 5))
         sim.data.ctrl[0] = 300.0
-        callbacks.forward(sim.model, sim.data)
+        sim.forward()
         assert sim.data.qacc[0] == pytest.approx(300.0 / p.mass_total[0], rel=1e-6)
         assert sim.data.qacc[0] != pytest.approx(300.0 / p.mass, rel=0.01)
         for axis, m_axis in ((1, p.mass_total[1]), (2, p.mass_total[2])):
@@ -144,7 +144,7 @@ def test_added_mass_sets_the_initial_acceleration() -> None:
             force = [0.0, 0.0, 0.0]
             force[axis] = 100.0
             sim.set_external_force(force)
-            callbacks.forward(sim.model, sim.data)
+            sim.forward()
             assert sim.data.qacc[axis] == pytest.approx(100.0 / m_axis, rel=1e-6)
 
 

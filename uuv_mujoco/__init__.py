@@ -9,10 +9,12 @@ Scripted runs::
 
 from __future__ import annotations
 
+import contextlib
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 __all__ = ["MissionResult", "Scenario", "Simulator", "VehicleConfig", "load_scenario",
-           "run_mission"]  # fmt: skip
+           "plugin_library", "run_mission"]  # fmt: skip
 
 if TYPE_CHECKING:
     from .mission import MissionResult, run_mission
@@ -27,6 +29,27 @@ _LAZY = {
     "Simulator": "vehicle",
     "VehicleConfig": "vehicle",
 }
+
+
+def plugin_library() -> Path:
+    """Path of the ``uuv.hydrodynamics`` plugin library (for C/C++, ``simulate``, or
+    ``mujoco.mj_loadPluginLibrary``)."""
+    from .vehicle.plugin import plugin_library as path
+
+    return path()
+
+
+def _register_plugin() -> None:
+    # `import uuv_mujoco` registers the plugin (an installed package also does at
+    # `import mujoco`). Without a built library the pure-Python parts still import; building
+    # a model then says what is missing.
+    from .vehicle.plugin import PluginUnavailableError, load
+
+    with contextlib.suppress(PluginUnavailableError):
+        load()
+
+
+_register_plugin()
 
 
 def __getattr__(name: str) -> Any:

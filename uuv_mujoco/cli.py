@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 from .errors import UserInputError
 
@@ -27,7 +28,47 @@ def _load(path: str | None, seed: int | None = None, controller: str | None = No
 def _out(args: argparse.Namespace, default: str) -> Path:
     from .outputs import prepare_out_dir
 
-    return prepare_out_dir(Path(args.out or default), args.force)
+    out = Path(args.out or default)
+    fresh = not out.exists()
+    prepare_out_dir(out, args.force)
+    if fresh:
+        args.created_out = out  # removed again if the command then fails on bad input
+    _mujoco_log(out)
+    return out
+
+
+def _mujoco_log(out: Path | None) -> None:
+    """MuJoCo's own log file goes into the output directory, or nowhere."""
+    import mujoco
+
+    config = mujoco.MjLogConfig.get()
+    config.logto_file = out is not None
+    if out is not None:
+        config.logfile = str(out.resolve() / "MUJOCO_LOG.TXT")
+    mujoco.MjLogConfig.set(config)
+
+
+def _warnings(quiet: bool) -> None:
+    """Warnings are one line each, and none at all under --quiet."""
+    import warnings
+
+    import numpy as np
+
+    if quiet:
+        warnings.simplefilter("ignore")
+        np.seterr(all="ignore")
+        return
+
+    def one_line(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        line: str | None = None,
+    ) -> str:
+        return f"uuv-sim: warning: {' '.join(str(message).split())}\n"
+
+    warnings.formatwarning = one_line  # type: ignore[assignment]
 
 
 def _progress(quiet: bool):
@@ -80,28 +121,35 @@ def _summary(result, out: Path) -> None:
     from rich.table import Table
 
     m = result.metrics
+
+    def num(key: str, fmt: str, unit: str = "") -> str:
+        v = m.get(key)
+        return "n/a" if v is None else f"{v:{fmt}}{unit}"
+
     table = Table(title=f"{result.scenario.name} (seed {result.seed})", show_header=False)
+    plan = result.plan
     rows = [
         ("result", "SUCCESS" if result.success else f"FAILED: {m.get('failure')}"),
         (
             "plan",
-            f"{result.plan.status.name}, {len(result.plan.waypoints) - 2} intermediate "
-            f"waypoints, {result.plan.cost:.1f} m",
+            f"{plan.status.name}, {max(len(plan.waypoints) - 2, 0)} intermediate waypoints"
+            + (f", {plan.cost:.1f} m" if len(plan.waypoints) else ""),
         ),
     ]
-    if "waypoints_total" in m:
+    if m.get("control_steps"):
+        viol = m["clearance_violations"]
         rows += [
             ("waypoints reached", f"{len(m['waypoints_reached'])}/{m['waypoints_total']}"),
-            ("mission time", f"{m['mission_time']:.1f} s"),
-            ("path flown", f"{m['path_length_flown']:.1f} m"),
-            ("cross-track rms / max", f"{m['cross_track_rms']:.2f} / {m['cross_track_max']:.2f} m"),
-            (
-                "min clearance",
-                "n/a" if m["min_clearance"] is None else f"{m['min_clearance']:.2f} m",
-            ),
+            ("goal missed by", num("goal_miss_distance", ".2f", " m")),
+            ("mission time", num("mission_time", ".1f", " s")),
+            ("path flown", num("path_length_flown", ".1f", " m")),
+            ("cross-track rms / max", f"{num('cross_track_rms', '.2f')} / "
+             f"{num('cross_track_max', '.2f', ' m')}"),
+            ("min clearance", num("min_clearance", ".2f", " m")
+             + (f" ({viol['count']} steps inside an obstacle)" if viol["count"] else "")),
             ("contacts", str(m["contacts"])),
             ("torque saturation", f"{100 * m['torque_saturation_fraction']:.1f} % of steps"),
-        ]
+        ]  # fmt: skip
     rows += [("wall time", f"{m['wall_time_s']:.2f} s"), ("output", str(out))]
     for k, v in rows:
         table.add_row(k, v)
@@ -211,8 +259,15 @@ def cmd_view(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line (argparse prints its usage block otherwise)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {' '.join(message.split())}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="uuv-sim", description=__doc__.splitlines()[0])
+    p = _Parser(prog="uuv-sim", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
 
     def common(sp: argparse.ArgumentParser, out: bool = True) -> None:
@@ -279,17 +334,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    _warnings(getattr(args, "quiet", False))
     from .scenario import ScenarioError
 
     try:
+        _mujoco_log(None)
         return args.fn(args)
     except (UserInputError, ScenarioError) as exc:
+        _remove_if_fresh(getattr(args, "created_out", None))
         msg = " ".join(str(exc).split())
         print(f"uuv-sim: error: {msg}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("uuv-sim: interrupted", file=sys.stderr)
         return 130
+
+
+def _remove_if_fresh(out: Path | None) -> None:
+    """Nothing written on bad input: drop an output directory this command created."""
+    import shutil
+
+    from .outputs import RUN_MARKER
+
+    if out is not None and out.is_dir():
+        left = {p.name for p in out.iterdir()} - {RUN_MARKER, "MUJOCO_LOG.TXT"}
+        if not left:
+            shutil.rmtree(out, ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -13,14 +14,49 @@ import numpy as np
 
 from .errors import UserInputError
 
+# What uuv-sim writes into an output directory (files, and folders it owns whole).
+RUN_MARKER = ".uuv-sim-run"
+RUN_FILES = frozenset({
+    RUN_MARKER, "trajectory.csv", "trajectory.npz", "plan.json", "metrics.json", "events.json",
+    "scene.xml", "scenario.toml", "table.md", "MUJOCO_LOG.TXT", "runs.csv", "runs.parquet",
+    "summary.md", "trials.csv", "best_params.json", "campaign.toml",
+})  # fmt: skip
+RUN_DIRS = frozenset({"plots", "assets", "runs", "results"})
+RUN_PATTERNS = ("trajectory_*.csv", "*.png", ".*.tmp")
+
+
+def _is_run_entry(p: Path) -> bool:
+    if p.is_dir() and not p.is_symlink():
+        return p.name in RUN_DIRS
+    return p.name in RUN_FILES or any(p.match(pat) for pat in RUN_PATTERNS)
+
 
 def prepare_out_dir(out: Path, force: bool) -> Path:
-    """Create ``out``; refuse a non-empty directory unless ``force``."""
+    """Create ``out``; refuse a non-empty directory unless ``force``.
+
+    With ``force`` the previous run's files are removed first, so old and new outputs never
+    mix; a directory holding anything uuv-sim did not write is refused, never deleted.
+    """
     if out.exists() and not out.is_dir():
         raise UserInputError(f"{out}: exists and is not a directory")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise UserInputError(f"{out}: directory is not empty (use --force to overwrite)")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise UserInputError(f"{out}: directory is not empty (use --force to overwrite)")
+        entries = sorted(out.iterdir())
+        foreign = [p.name for p in entries if not _is_run_entry(p)]
+        if foreign:
+            shown = ", ".join(foreign[:3]) + (" ..." if len(foreign) > 3 else "")
+            raise UserInputError(
+                f"{out}: does not look like a uuv-sim output directory (it holds {shown}); "
+                "--force only replaces a previous run's files: choose another --out"
+            )
+        for p in entries:
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
     out.mkdir(parents=True, exist_ok=True)
+    (out / RUN_MARKER).write_text("written by uuv-sim; --force may replace this directory\n")
     return out
 
 
@@ -52,7 +88,8 @@ def _jsonable(o: Any) -> Any:
 def csv_text(columns: Sequence[str], data: np.ndarray) -> str:
     """CSV with a header; floats in repr precision so runs compare byte for byte."""
     lines = [",".join(columns)]
-    lines.extend(",".join(repr(float(v)) for v in row) for row in data)
+    # tolist() gives Python floats at once: repr of each is the shortest exact text.
+    lines.extend(",".join(map(repr, row)) for row in np.asarray(data, dtype=float).tolist())
     return "\n".join(lines) + "\n"
 
 

@@ -9,6 +9,16 @@
 
   <option timestep="0.01" integrator="RK4" gravity="0 0 -9.8"/>
 
+  <!-- The hydrodynamics (added mass, damping, buoyancy, restoring moment, current) as an
+       engine plugin: `import mujoco` loads it once uuv-mujoco is installed. Its config:
+       restoring = auto | literal | stable, numeric_prefix (hydro_), surge_actuator
+       (surge_force), current ("0 0 0", NED m/s; per MjData in plugin_state[0:3]). -->
+  <extension>
+    <plugin plugin="uuv.hydrodynamics">
+      <instance name="hydrodynamics"/>
+    </plugin>
+  </extension>
+
   <default>
     <default class="uuv">
       <default class="visual">
@@ -46,10 +56,12 @@
   <worldbody>
     <body name="hull" childclass="uuv">
       <freejoint name="root"/>
-      <!-- Rigid body only; the added mass is applied by uuv_mujoco (see README.md). -->
-      <inertial pos="0 0 0" mass="185" diaginertia="3.2 40 40"/>
+      <plugin instance="hydrodynamics"/>
+      <!-- Rigid inertia 3.2 40 40 plus the rotational added inertia 0 40 40: added inertia
+           of this form moves exactly like rigid inertia (see README.md). -->
+      <inertial pos="0 0 0" mass="185" diaginertia="3.2 80 80"/>
       <geom name="hull_visual" class="visual" mesh="hull"/>
-      <geom name="hull_collision" class="collision" size="0.194" fromto="-0.806 0 0 0.806 0 0"/>
+      <geom name="hull_collision" class="collision" size="0.195" fromto="-0.7397 0 0 0.8704 0 0"/>
       <site name="centre_of_buoyancy" pos="0 0 0"/>
       <site name="thruster" pos="-1.0 0 0"/>
       <camera name="chase" mode="trackcom" pos="-6 0 1.5" xyaxes="0 -1 0 0.24 0 1"/>

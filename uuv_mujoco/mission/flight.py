@@ -16,9 +16,11 @@ import numpy as np
 from control import LOSGuidance
 from planning import PlanStatus
 
+from ..errors import UserInputError
 from ..scenario import Scenario
 from ..scenario.scene import compose_spec
-from ..vehicle.simulator import SimulationDivergedError, Simulator
+from ..vehicle.model import hull_bounding_radius
+from ..vehicle.simulator import SimulationDivergedError, Simulator, VehicleState
 from . import metrics
 from .log import MissionLog
 from .result import MissionEvent, MissionResult
@@ -38,12 +40,14 @@ def run_mission(
     seed = scenario.seed if seed is None else seed
     plan = plan if plan is not None else plan_route(scenario, seed)
     if plan.status is not PlanStatus.EXACT_SOLUTION:
-        m = {"success": False, "failure": f"no plan: {plan.status.name}"}
+        m = metrics.empty_metrics(f"no plan: {plan.status.name}")
         m["wall_time_s"] = time.perf_counter() - wall0
         return MissionResult(scenario, seed, plan, None, [], m)
     flight = Flight(scenario, plan)
     events = flight.fly(progress)
-    m = metrics.mission_metrics(scenario, plan, flight.log, events, flight.ctrl_limits)
+    m = metrics.mission_metrics(
+        scenario, plan, flight.log, events, flight.ctrl_limits, flight.clearance_radius
+    )
     m["wall_time_s"] = time.perf_counter() - wall0
     return MissionResult(scenario, seed, plan, flight.log, events, m, flight.geom_names)
 
@@ -56,7 +60,13 @@ class Flight:
         self.plan = plan
         sc = scenario
         spec = compose_spec(sc)
-        self.sim = Simulator(sc.vehicle_config(), sc.timing.control_dt, sc.current_ned, spec=spec)
+        try:
+            self.sim = Simulator(
+                sc.vehicle_config(), sc.timing.control_dt, sc.current_ned, spec=spec
+            )
+        except ValueError as exc:  # MuJoCo's compiler on what the scenario put in the scene
+            msg = " ".join(str(exc).split())
+            raise UserInputError(f"{sc.label}: MuJoCo cannot build the scene: {msg}") from None
         self.dt = sc.timing.control_dt
         self.ctrl_limits = tuple(float(x) for x in self.sim.ctrl_range[:, 1])
         self.waypoints = np.asarray(plan.waypoints[1:], dtype=float)
@@ -68,6 +78,12 @@ class Flight:
             if model.geom_bodyid[i] == 0 and (model.geom_contype[i] or model.geom_conaffinity[i])
         }
         self.obstacle_geoms = set(self.geom_names)
+        self.clearance_radius = hull_bounding_radius(model)
+        # The workspace is left once the whole hull is outside it (centre beyond the box
+        # grown by the hull's bounding radius).
+        ws = sc.workspace
+        self._box_lo = tuple(float(v) - self.clearance_radius for v in ws.bounds_min)
+        self._box_hi = tuple(float(v) + self.clearance_radius for v in ws.bounds_max)
         n_max = math.ceil(sc.timing.time_limit / self.dt) + 1
         self.log = MissionLog(n_max + 1)
         self.n_max = n_max
@@ -101,6 +117,7 @@ class Flight:
         self.log.n = 0
         self.events: list[MissionEvent] = []
         self.reached = 0
+        self._miss = math.inf  # closest approach to the active waypoint so far
         self.finished = False
         self.outcome: str | None = None
         self._contact_pairs: set[tuple[int, int]] = set()
@@ -111,11 +128,15 @@ class Flight:
             return False
         sim, dt = self.sim, self.dt
         s = sim.state()
+        lo, hi = self._box_lo, self._box_hi
+        if not (lo[0] <= s.x <= hi[0] and lo[1] <= s.y <= hi[1] and lo[2] <= s.z <= hi[2]):
+            return self._left_workspace(s.t, (s.x, s.y, s.z))
+        if self.reached < len(self.waypoints):
+            wx, wy, wz = self.waypoints[self.reached]
+            self._miss = min(self._miss, math.dist((s.x, s.y, s.z), (wx, wy, wz)))
         cmd = self.guidance.update((s.x, s.y, s.z))
         if cmd.waypoint_index > self.reached or cmd.done:
-            for i in range(self.reached, len(self.waypoints) if cmd.done else cmd.waypoint_index):
-                self.events.append(MissionEvent(s.t, "waypoint", {"index": i}))
-            self.reached = len(self.waypoints) if cmd.done else cmd.waypoint_index
+            self._passed(s, len(self.waypoints) if cmd.done else cmd.waypoint_index)
         if cmd.done:
             return self._finish(s.t, "done")
         if self.log.n >= self.n_max:
@@ -133,21 +154,41 @@ class Flight:
         except SimulationDivergedError as exc:
             self.events.append(MissionEvent(sim.time, "diverged", {"message": str(exc)}))
             return self._finish(sim.time, "diverged")
-        if sim.data.ncon:
-            self._record_contacts()
+        if sim.substep_contacts:
+            self._record_contacts(sim.substep_contacts)
         return True
 
-    def _record_contacts(self) -> None:
-        con = self.sim.data.contact
-        for i in range(self.sim.data.ncon):
-            pair = (int(con.geom1[i]), int(con.geom2[i]))
-            other = pair[0] if pair[0] in self.obstacle_geoms else pair[1]
-            if other not in self.obstacle_geoms or pair in self._contact_pairs:
+    def _passed(self, s: VehicleState, new_index: int) -> None:
+        """Waypoints reached..new_index-1 were switched past at this step."""
+        here = (s.x, s.y, s.z)
+        for i in range(self.reached, new_index):
+            miss = self._miss if i == self.reached else math.dist(here, self.waypoints[i])
+            self.events.append(MissionEvent(s.t, "waypoint", {"index": i, "miss_distance": miss}))
+        self.reached = new_index
+        if new_index < len(self.waypoints):
+            self._miss = math.dist(here, self.waypoints[new_index])
+
+    def _left_workspace(self, t: float, p: tuple[float, float, float]) -> bool:
+        ws = self.scenario.workspace
+        names = ("x", "y", "depth")
+        axis = next(i for i in range(3) if not self._box_lo[i] <= p[i] <= self._box_hi[i])
+        lo, hi = float(ws.bounds_min[axis]), float(ws.bounds_max[axis])
+        message = (
+            f"{names[axis]} = {p[axis]:.2f} m, more than the hull's bounding radius "
+            f"{self.clearance_radius:.3f} m outside [{lo:g}, {hi:g}]"
+        )
+        self.events.append(MissionEvent(t, "left_workspace", {"message": message}))
+        self.finished = True
+        self.outcome = "left_workspace"
+        return False
+
+    def _record_contacts(self, contacts: list[tuple[float, int, int]]) -> None:
+        for t, g1, g2 in contacts:
+            other = g1 if g1 in self.obstacle_geoms else g2
+            if other not in self.obstacle_geoms or (g1, g2) in self._contact_pairs:
                 continue
-            self._contact_pairs.add(pair)
-            self.events.append(
-                MissionEvent(self.sim.time, "contact", {"geom": self.geom_names[other]})
-            )
+            self._contact_pairs.add((g1, g2))
+            self.events.append(MissionEvent(t, "contact", {"geom": self.geom_names[other]}))
 
     def _finish(self, t: float, outcome: str) -> bool:
         self.finished = True

@@ -97,6 +97,10 @@ def _format_error(err: Mapping[str, Any]) -> str:
         n = ctx.get("min_length") if kind == "too_short" else ctx.get("max_length")
         got = ctx.get("actual_length")
         return f"must have {'at least' if kind == 'too_short' else 'at most'} {n} items, got {got}"
+    if kind == "string_pattern_mismatch":
+        return f"must be printable characters (no control characters), got {_short(value)}"
+    if kind == "string_too_long":
+        return f"must be at most {ctx.get('max_length')} characters long"
     if kind == "union_tag_invalid":
         return f"unknown type {_short(ctx.get('tag'))} (expected {ctx.get('expected_tags')})"
     if kind == "union_tag_not_found":

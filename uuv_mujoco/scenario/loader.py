@@ -153,6 +153,7 @@ def _resolve(
             f.timing.integrator,
             float(f.timing.time_limit),
         ),
+        mission=st.MissionSettings(f.mission.clearance_policy),
         source=source,
         base_dir=base_dir,
         warnings=tuple(found_warnings),

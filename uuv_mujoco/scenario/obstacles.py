@@ -24,6 +24,7 @@ from .schema import MeshFile, ObstacleFile, RandomFieldFile
 
 FloatArray = NDArray[np.float64]
 SUPPORTED_MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
+MIN_FACE_AREA_REL = 1e-12  # a face smaller than this times the extent squared is degenerate
 
 
 def _frozen(a: ArrayLike, dtype: type = np.float64) -> NDArray:
@@ -75,7 +76,7 @@ class Obstacle:
 
 # ---- mesh files ---------------------------------------------------------------------------
 def load_mesh_file(path: Path, loc: str) -> trimesh.Trimesh:
-    """Read a mesh with trimesh; every failure is an FieldError naming the file."""
+    """Read a mesh with trimesh and validate it; every failure is a FieldError naming the file."""
     if path.suffix.lower() not in SUPPORTED_MESH_SUFFIXES:
         raise FieldError(
             loc,
@@ -85,15 +86,69 @@ def load_mesh_file(path: Path, loc: str) -> trimesh.Trimesh:
     if not path.is_file():
         raise FieldError(loc, f"mesh file not found: {path}")
     try:
+        # The raw file first: processing would silently drop NaN vertices or bad faces.
+        raw = trimesh.load(str(path), force="mesh", process=False)
+        if isinstance(raw, trimesh.Trimesh):
+            check_mesh(np.asarray(raw.vertices), np.asarray(raw.faces), path, loc, raw=True)
         mesh = trimesh.load(str(path), force="mesh", process=True)
+    except FieldError:
+        raise
     except Exception as exc:  # trimesh raises many types on bad input; all mean "unreadable"
         why = " ".join(str(exc).split())[:200]
         raise FieldError(loc, f"cannot read mesh {path}: {type(exc).__name__}: {why}") from None
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0 or len(mesh.vertices) < 3:
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         raise FieldError(loc, f"mesh {path} is empty (no triangles)")
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise FieldError(loc, f"mesh {path} has non-finite vertices")
+    check_mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces), path, loc)
     return mesh
+
+
+def check_mesh(
+    vertices: FloatArray, faces: NDArray, path: Path, loc: str, raw: bool = False
+) -> None:
+    """What MuJoCo and fcl need of a mesh: finite vertices, valid faces, a 3-D hull.
+
+    ``raw``: only the checks that processing could hide (NaN vertices, face indices).
+    """
+    V = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    F = np.asarray(faces).reshape(-1, 3) if np.size(faces) else np.zeros((0, 3), np.int64)
+    name = path.name
+    if len(F) == 0:
+        raise FieldError(loc, f"mesh {name} is empty (no triangles)")
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        raise FieldError(
+            loc,
+            f"mesh {name} has {int(bad.sum())} non-finite vertices (first: {int(bad.argmax())})",
+        )
+    out_of_range = (F < 0) | np.greater_equal(F, len(V))
+    if out_of_range.any():
+        i = int(np.flatnonzero(out_of_range.any(axis=1))[0])
+        raise FieldError(
+            loc, f"mesh {name}: face {i} indexes a vertex out of range (it has {len(V)} vertices)"
+        )
+    if raw:
+        return
+    used = np.unique(F)
+    P = V[used]
+    extent = float(np.ptp(P, axis=0).max())
+    if len(np.unique(P, axis=0)) < 4 or extent <= 0:
+        raise FieldError(loc, f"mesh {name} has fewer than 4 distinct vertices: MuJoCo needs 4")
+    # Thickness of the vertex cloud along its thinnest principal axis.
+    sv = np.linalg.svd(P - P.mean(axis=0), compute_uv=False)
+    if sv[-1] <= 1e-9 * sv[0]:
+        raise FieldError(
+            loc,
+            f"mesh {name} is flat (its vertices are coplanar or collinear): MuJoCo cannot make a "
+            "convex hull of it; use a box obstacle",
+        )
+    area = 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
+    tiny = area <= MIN_FACE_AREA_REL * extent * extent
+    if tiny.any():
+        raise FieldError(
+            loc,
+            f"mesh {name} has {int(tiny.sum())} zero-area faces (first: {int(tiny.argmax())}); "
+            "remove them and save the mesh again",
+        )
 
 
 def _mesh_obstacle(

@@ -11,13 +11,19 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+# Coordinates and sizes are bounded, so no workspace overflows float arithmetic or MuJoCo.
+MAX_COORD = 1e6  # m
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+Coord = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_COORD, le=MAX_COORD)]
 Positive = Annotated[float, Field(allow_inf_nan=False, gt=0)]
+Length = Annotated[float, Field(allow_inf_nan=False, gt=0, le=MAX_COORD)]
 NonNegative = Annotated[float, Field(allow_inf_nan=False, ge=0)]
-Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
-PosVec3 = Annotated[list[Positive], Field(min_length=3, max_length=3)]
-Range = Annotated[list[Finite], Field(min_length=2, max_length=2)]
-PosRange = Annotated[list[Positive], Field(min_length=2, max_length=2)]
+Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3)]
+PosVec3 = Annotated[list[Length], Field(min_length=3, max_length=3)]
+Range = Annotated[list[Coord], Field(min_length=2, max_length=2)]
+PosRange = Annotated[list[Length], Field(min_length=2, max_length=2)]
+# Names reach MuJoCo geom names and terminals: printable characters only.
+Name = Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$")]
 Count = Annotated[int, Field(ge=0, le=10_000)]
 
 # MJCF <numeric> names of models/uuv/uuv.xml that a scenario may override, with their lengths.
@@ -100,14 +106,14 @@ class RouteFile(_Model):
 
 
 class _ObstacleBase(_Model):
-    name: str | None = None
+    name: Name | None = None
     position: Vec3
     orientation_deg: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 class SphereFile(_ObstacleBase):
     type: Literal["sphere"]
-    radius: Positive
+    radius: Length
 
 
 class BoxFile(_ObstacleBase):
@@ -117,20 +123,20 @@ class BoxFile(_ObstacleBase):
 
 class CylinderFile(_ObstacleBase):
     type: Literal["cylinder"]
-    radius: Positive
-    length: Positive  # along the obstacle's local z
+    radius: Length
+    length: Length  # along the obstacle's local z
 
 
 class CapsuleFile(_ObstacleBase):
     type: Literal["capsule"]
-    radius: Positive
-    length: Positive  # of the cylindrical part, along local z
+    radius: Length
+    length: Length  # of the cylindrical part, along local z
 
 
 class MeshFile(_ObstacleBase):
     type: Literal["mesh"]
     file: Annotated[str, Field(min_length=1)]
-    scale: Positive | PosVec3 = 1.0
+    scale: Length | PosVec3 = 1.0
     # coacd concavity threshold (relative to the mesh size): lower follows the surface closer.
     convex_threshold: Annotated[float, Field(allow_inf_nan=False, ge=0.005, le=1)] = 0.05
 
@@ -167,11 +173,11 @@ class RandomFieldFile(_Model):
 
 class PlannerFile(_Model):
     algorithm: Literal["rrt", "rrt_star"] = "rrt_star"
-    time_budget_s: Positive = 1.0
+    time_budget_s: Annotated[float, Field(allow_inf_nan=False, gt=0, le=3600)] = 1.0
     max_iterations: Annotated[int, Field(ge=1)] | None = None
-    range: Positive = 10.0
+    range: Length = 10.0
     goal_bias: Annotated[float, Field(allow_inf_nan=False, ge=0, le=1)] = 0.05
-    vehicle_radius: Positive = 1.1
+    vehicle_radius: Length = 1.1
     clearance: NonNegative = 1.0
     pitch_limit_deg: Annotated[float, Field(allow_inf_nan=False, gt=0, le=90)] = 20.0
     simplify: bool = True
@@ -180,8 +186,8 @@ class PlannerFile(_Model):
 
 class GuidanceFile(_Model):
     mode: Literal["point", "lookahead"] = "point"
-    acceptance_radius: Positive = 3.0
-    lookahead: Positive = 6.0
+    acceptance_radius: Length = 3.0
+    lookahead: Length = 6.0
     switch_on_pass: bool = True
 
 
@@ -239,8 +245,14 @@ class TimingFile(_Model):
         return self
 
 
+class MissionFile(_Model):
+    # "fail": a broken clearance (the hull's bounding sphere inside an obstacle) fails the
+    # mission; "warn": it is only reported in metrics.json.
+    clearance_policy: Literal["fail", "warn"] = "fail"
+
+
 class ScenarioFile(_Model):
-    name: Annotated[str, Field(min_length=1)] | None = None
+    name: Name | None = None
     description: str = ""
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     vehicle: VehicleFile = Field(default_factory=VehicleFile)
@@ -254,3 +266,4 @@ class ScenarioFile(_Model):
     controller: ControllerFile = Field(default_factory=ControllerFile)
     surge: SurgeFile = Field(default_factory=SurgeFile)
     timing: TimingFile = Field(default_factory=TimingFile)
+    mission: MissionFile = Field(default_factory=MissionFile)

@@ -149,6 +149,11 @@ class TimingSettings:
         return round(self.control_dt / self.physics_dt)
 
 
+@dataclass(frozen=True)
+class MissionSettings:
+    clearance_policy: Literal["fail", "warn"] = "fail"
+
+
 @dataclass(frozen=True, eq=False)
 class Scenario:
     name: str
@@ -164,6 +169,7 @@ class Scenario:
     controller: ControllerSettings
     surge: SurgeSettings
     timing: TimingSettings
+    mission: MissionSettings
     source: Path | None = None  # the scenario file, if loaded from one
     base_dir: Path = field(default_factory=Path.cwd)
     warnings: tuple[str, ...] = ()

@@ -1,98 +1,25 @@
 """`uuv-sim bench`: throughput figures measured side by side in one run.
 
-Each figure is simulated seconds per wall second (a real-time factor). Bare and vehicle
-runs alternate in rounds on the same compiled model, and the median of the rounds is
-reported, so machine load affects both sides alike.
+Real-time factors are simulated seconds per wall second. Runners alternate in rounds and
+the median of the rounds is reported, so machine load affects every side alike; each
+ratio's two sides come from the same rounds. The physics figures are in ``bench_physics``.
 """
 
 from __future__ import annotations
 
-import statistics
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 
-import mujoco
-
-from ..vehicle.model import VehicleConfig
-from ..vehicle.simulator import Simulator
-
-BARE_DT = 0.002
-
-
-def _rate(fn: Callable[[], float]) -> float:
-    t0 = time.perf_counter()
-    simulated = fn()
-    return simulated / (time.perf_counter() - t0)
-
-
-def bare_runner(model: mujoco.MjModel, seconds: float) -> Callable[[], float]:
-    """Bare mj_step, Euler, dt 0.002, no custom forces, on a copy of ``model``."""
-    bare = _copy_model(model)
-    bare.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    bare.opt.timestep = BARE_DT
-    data = mujoco.MjData(bare)
-    n = round(seconds / BARE_DT)
-
-    def run() -> float:
-        mujoco.mj_resetData(bare, data)
-        data.qpos[2] = 5.0 if bare.nq == 5 else -5.0
-        for _ in range(n):
-            mujoco.mj_step(bare, data)
-        return n * BARE_DT
-
-    return run
-
-
-def _copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
-    import copy
-
-    return copy.deepcopy(model)
-
-
-def vehicle_runner(sim: Simulator, seconds: float) -> Callable[[], float]:
-    n = round(seconds / sim.control_dt)
-
-    def run() -> float:
-        sim.reset((0.0, 0.0, 5.0))
-        for _ in range(n):
-            sim.step(200.0, 5.0, 10.0)
-        return n * sim.control_dt
-
-    return run
-
-
-def side_by_side(runners: dict[str, Callable[[], float]], rounds: int = 5) -> dict[str, float]:
-    """Median real-time factor of each runner, interleaved round by round."""
-    rates: dict[str, list[float]] = {k: [] for k in runners}
-    for _ in range(rounds):
-        for name, fn in runners.items():
-            rates[name].append(_rate(fn))
-    return {k: statistics.median(v) for k, v in rates.items()}
-
-
-def vehicle_bench(seconds: float = 20.0, rounds: int = 5) -> dict[str, object]:
-    config = VehicleConfig()
-    with Simulator(config, control_dt=0.01) as sim:
-        rates = side_by_side(
-            {"bare": bare_runner(sim.model, seconds), "vehicle": vehicle_runner(sim, seconds)},
-            rounds,
-        )
-    return {
-        "bare_realtime_factor": rates["bare"],
-        "vehicle_realtime_factor": rates["vehicle"],
-        "ratio_vehicle_to_bare": rates["vehicle"] / rates["bare"],
-        "vehicle_settings": {
-            "integrator": config.integrator,
-            "dt": config.physics_dt,
-            "control_dt": 0.01,
-            "forces": "every integrator stage (mjcb_passive)",
-        },
-    }
+from .bench_physics import bare_model, raw_loop, rollout_bench, side_by_side, vehicle_bench
 
 
 def mission_bench(rounds: int = 3) -> dict[str, float]:
-    """The closed-loop paper mission against bare mj_step, side by side; plus its wall time."""
+    """The closed-loop paper mission against bare mj_step (RK4, contact-free), side by side;
+    plus the wall time of the main job: plan, fly, and write the run without plots."""
     from ..mission import Flight, plan_route, run_mission
+    from ..mission.run_dir import write_run
     from ..paths import default_scenario
     from ..scenario import load_scenario
 
@@ -109,12 +36,17 @@ def mission_bench(rounds: int = 3) -> dict[str, float]:
         steps[0] = n
         return n * flight.dt
 
-    rates = side_by_side({"bare": bare_runner(flight.sim.model, 20.0), "mission": fly}, rounds)
+    bare = raw_loop(bare_model("RK4", 0.01), 20.0, [])
+    rates = side_by_side({"bare": bare, "mission": fly}, rounds)
     flight.sim.close()
     scaling = _long_mission_scaling(sc, plan)
-    t0 = time.perf_counter()
-    run_mission(sc)
-    wall = time.perf_counter() - t0
+    walls = []
+    for _ in range(rounds):
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            write_run(Path(out), run_mission(load_scenario(default_scenario())), plots=False)
+            walls.append(time.perf_counter() - t0)
+    wall = sorted(walls)[len(walls) // 2]
     return {
         "mission_steps_per_s": rates["mission"] / flight.dt,
         "mission_realtime_factor": rates["mission"],
@@ -174,6 +106,7 @@ def full_bench(quick: bool = False) -> dict[str, object]:
     figures: dict[str, object] = vehicle_bench(
         seconds=5.0 if quick else 20.0, rounds=3 if quick else 5
     )
+    figures.update(rollout_bench(steps=500 if quick else 2000, rounds=3 if quick else 5))
     figures["flc_eval_us"] = benchmark_eval_us(20_000 if quick else 200_000)
     figures.update(mission_bench(rounds=2 if quick else 3))
     return figures

@@ -21,7 +21,10 @@ class HydroParams:
     """Rigid body, added mass, damping and hydrostatics of the vehicle (SI units)."""
 
     mass: float  # rigid-body mass m [kg]
-    inertia: tuple[float, float, float]  # rigid-body principal inertia Ixx, Iyy, Izz [kg m^2]
+    # The hull body's principal inertia Ixx, Iyy, Izz [kg m^2] as the MJCF carries it: the
+    # rigid inertia plus any rotational added inertia, which moves exactly as rigid inertia
+    # does (same kinetic-energy form), so MuJoCo integrates it with its gyroscopic terms.
+    inertia: tuple[float, float, float]
     mass_total: Vec6  # m11 .. m66: rigid body plus added mass
     damping_linear: Vec6  # Xu Yv Zw Kp Mq Nr
     damping_quadratic: Vec6  # Xuu Yvv Zww Kpp Mqq Nrr
@@ -50,10 +53,15 @@ class HydroParams:
 
 
 def paper_params() -> HydroParams:
-    """Section 5.1 of the paper, with the rigid/added split documented in the model card."""
+    """Section 5.1 of the paper, as models/uuv/uuv.xml carries it.
+
+    The body inertia 3.2, 80, 80 is the rigid 3.2, 40, 40 plus the rotational added inertia
+    0, 40, 40 (the model card's split), so ``added_mass`` is 30, 70, 70, 0, 0, 0: the part
+    that MuJoCo does not carry as body inertia.
+    """
     return HydroParams(
         mass=185.0,
-        inertia=(3.2, 40.0, 40.0),
+        inertia=(3.2, 80.0, 80.0),
         mass_total=(215.0, 255.0, 255.0, 3.2, 80.0, 80.0),
         damping_linear=(70.0, 100.0, 100.0, 10.0, 50.0, 50.0),
         damping_quadratic=(100.0, 200.0, 200.0, 10.0, 100.0, 100.0),

@@ -30,9 +30,10 @@ from .hydrodynamics import HydroParams
 class _Coefficients:
     """Constants that both kernels use, unpacked once."""
 
-    def __init__(self, params: HydroParams, gravity: float):
+    def __init__(self, params: HydroParams, gravity: float, armature: float | None = None):
         added = params.added_mass
-        self.iso = min(added[:3])
+        # The translational armature MuJoCo carries; model.py sets it to min(added[:3]).
+        self.iso = min(added[:3]) if armature is None else armature
         self.aniso = tuple(a - self.iso for a in added[:3])
         mi = params.mass + self.iso
         self.m_iso = mi
@@ -55,18 +56,19 @@ def make_kernel_5dof(
     ctrl_surge: Callable[[], float],
     current_ned: Sequence[float],
     external_body: list[float],
+    armature: float | None = None,
 ) -> Callable[[], None]:
     """Kernel for qpos = [x, y, z, psi, theta] (NED slides, yaw about down, pitch about
     starboard). ``external_body`` is a mutable FRD force [X, Y, Z] that is applied and
     included in the added-mass closed form (used to test sway/heave added mass)."""
-    c = _Coefficients(params, gravity)
+    c = _Coefficients(params, gravity, armature)
     a1, a2, a3 = c.aniso
     g1, g2, g3 = c.gain
     mi = c.m_iso
     Xu, Yv, Zw, Kp, Mq, Nr = c.lin
     Xuu, Yvv, Zww, Kpp, Mqq, Nrr = c.quad
     B, bg, net_down = c.buoyancy, c.bg, c.net_down
-    cn, ce, cd = (float(v) for v in current_ned)
+    cur = current_ned  # read at every call: the mission may change it between steps
     ext = external_body
     cos, sin = math.cos, math.sin
     surge_aniso = g1 != 0.0
@@ -74,6 +76,7 @@ def make_kernel_5dof(
     def kernel() -> None:
         psi, th = qpos[3], qpos[4]
         xd, yd, zd, psid, thd = qvel
+        cn, ce, cd = cur
         ct, st, cp, sp = cos(th), sin(th), cos(psi), sin(psi)
         xr, yr, zr = xd - cn, yd - ce, zd - cd
         u = cp * ct * xr + sp * ct * yr - st * zr
@@ -113,19 +116,20 @@ def make_kernel_6dof(
     ctrl_surge: Callable[[], float],
     current_ned: Sequence[float],
     external_body: list[float],
+    armature: float | None = None,
 ) -> Callable[[], None]:
     """Kernel for a free joint: qpos = [pos (MuJoCo world), quat], qvel = [world linear
     velocity, body angular velocity]. It works in MuJoCo's frames (world z up, body FLU):
     T = diag(1, -1, -1) is a proper rotation and every coefficient matrix is diagonal, so
     the Fossen terms keep their form there."""
-    c = _Coefficients(params, gravity)
+    c = _Coefficients(params, gravity, armature)
     a1, a2, a3 = c.aniso
     g1, g2, g3 = c.gain
     mi = c.m_iso
     Xu, Yv, Zw, Kp, Mq, Nr = c.lin
     Xuu, Yvv, Zww, Kpp, Mqq, Nrr = c.quad
     B, bg, net_up = c.buoyancy, c.bg, -c.net_down
-    cx, cy, cz = float(current_ned[0]), -float(current_ned[1]), -float(current_ned[2])
+    cur = current_ned  # NED, read at every call
     ext = external_body
     surge_aniso = g1 != 0.0
 
@@ -142,7 +146,8 @@ def make_kernel_6dof(
         r20 = 2.0 * (qx * qz - qw * qy)
         r21 = 2.0 * (qy * qz + qw * qx)
         r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-        vx, vy, vz = vx - cx, vy - cy, vz - cz
+        # The current in MuJoCo's world frame is (n, -e, -d).
+        vx, vy, vz = vx - cur[0], vy - -cur[1], vz - -cur[2]
         u = r00 * vx + r10 * vy + r20 * vz
         v = r01 * vx + r11 * vy + r21 * vz
         w = r02 * vx + r12 * vy + r22 * vz

@@ -1,8 +1,15 @@
 """Build the vehicle's MuJoCo model from the one MJCF source, and read its coefficients.
 
-``models/uuv/uuv.xml`` declares a free-floating hull (6-DOF). The paper's 5-DOF set-up is
-derived from it with ``mujoco.MjSpec``: the free joint is replaced by slides along north,
-east and down, then a yaw hinge about down and a pitch hinge about starboard (roll locked).
+``models/uuv/uuv.xml`` declares a free-floating hull (6-DOF) carrying the ``uuv.hydrodynamics``
+engine plugin. The paper's 5-DOF set-up is derived from it with ``mujoco.MjSpec``: the free
+joint is replaced by slides along north, east and down, then a yaw hinge about down and a
+pitch hinge about starboard (roll locked).
+
+Two hydrodynamics backends compute the same forces: ``"plugin"`` (the default; the MJCF's own
+plugin, in C, per MjData, no global state) and ``"python"`` (the plain-float kernels of
+``kernels.py`` run from a process-wide ``mjcb_passive``: the oracle the plugin is tested
+against, and the home of the 5-DOF ``paper-exact`` option). The python backend removes the
+plugin from the model so the forces are never applied twice.
 """
 
 from __future__ import annotations
@@ -15,10 +22,12 @@ import mujoco
 import numpy as np
 
 from .. import frames, paths
+from . import plugin
 from .hydrodynamics import HydroParams
 
 Dof = Literal[5, 6]
 HULL_BODY = "hull"
+HULL_VISUAL = "hull_visual"
 ACTUATORS = ("surge_force", "pitch_torque", "yaw_torque")
 NUMERICS = {
     "mass_total": "hydro_mass_total",
@@ -45,6 +54,18 @@ class VehicleConfig:
     # "rigid-body": MuJoCo's roll-locked rigid body plus the Fossen terms (default);
     # "paper-exact": 5-DOF only, cancels the couplings Eq. 13 drops (see the model card).
     dynamics: Literal["rigid-body", "paper-exact"] = "rigid-body"
+    # None: the plugin, except for paper-exact (python only).
+    backend: Literal["plugin", "python"] | None = None
+
+    def __post_init__(self) -> None:
+        if self.backend == "plugin" and self.dynamics == "paper-exact":
+            raise ValueError("the paper-exact dynamics run on the python backend only")
+
+    @property
+    def hydro_backend(self) -> str:
+        if self.backend is not None:
+            return self.backend
+        return "python" if self.dynamics == "paper-exact" else "plugin"
 
     @property
     def restoring_mode(self) -> str:
@@ -54,8 +75,25 @@ class VehicleConfig:
 
 
 def load_spec(scene: bool = True, xml: Path | None = None) -> mujoco.MjSpec:
+    plugin.load()  # the MJCF declares uuv.hydrodynamics
     path = xml or (paths.scene_xml() if scene else paths.uuv_xml())
     return mujoco.MjSpec.from_file(str(path))
+
+
+def _plugin_instance(spec: mujoco.MjSpec) -> mujoco.MjsPlugin:
+    for inst in spec.plugins:
+        if inst.plugin_name == plugin.PLUGIN_NAME:
+            return inst
+    raise ValueError(f"the model does not declare the {plugin.PLUGIN_NAME} plugin")
+
+
+def _configure_plugin(spec: mujoco.MjSpec, config: VehicleConfig) -> None:
+    inst = _plugin_instance(spec)
+    if config.hydro_backend == "plugin":
+        inst.config = {**inst.config, "restoring": config.restoring_mode}
+    else:
+        spec.body(HULL_BODY).plugin.active = False
+        spec.delete(inst)
 
 
 def configure_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroParams:
@@ -73,6 +111,7 @@ def configure_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroParams:
             raise KeyError(f"the model has no coefficient {name!r}")
         numeric.data = list(data)
     params = read_params_from_spec(spec, config)
+    _configure_plugin(spec, config)
     hull = spec.body(HULL_BODY)
     added = params.added_mass
     iso = min(added[:3])
@@ -142,3 +181,18 @@ def build_vehicle(config: VehicleConfig, spec: mujoco.MjSpec | None = None):
         # MuJoCo 4 caches inertia-derived constants at compile time: recompute them.
         mujoco.mj_setConst(model, mujoco.MjData(model))
     return model, params
+
+
+def hull_bounding_radius(model: mujoco.MjModel) -> float:
+    """Radius about the hull body's origin of the sphere that holds the drawn hull.
+
+    It encloses the hull at any attitude, so it is the radius of the guaranteed clearance.
+    MuJoCo stores mesh vertices re-centred on the mesh, so the geom's pose puts them back.
+    """
+    g = model.geom(HULL_VISUAL)
+    mesh = int(model.geom_dataid[g.id])
+    adr, n = int(model.mesh_vertadr[mesh]), int(model.mesh_vertnum[mesh])
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, g.quat)
+    body = model.mesh_vert[adr : adr + n] @ R.reshape(3, 3).T + g.pos
+    return float(np.linalg.norm(body, axis=1).max())

@@ -8,7 +8,6 @@ the physics substeps; the hydrodynamic kernel runs at every integrator stage.
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -16,9 +15,11 @@ import mujoco
 import numpy as np
 
 from .. import frames
-from . import callbacks
-from .kernels import make_kernel_5dof, make_kernel_5dof_paper_exact, make_kernel_6dof
+from .backends import PluginHydro, PythonHydro
 from .model import ACTUATORS, HULL_BODY, VehicleConfig, build_vehicle
+
+# A generalized velocity beyond 1e4 (m/s or rad/s) is no physics this vehicle can do.
+MAX_SPEED2 = 1e8
 
 
 class SimulationDivergedError(RuntimeError):
@@ -85,47 +86,24 @@ class Simulator:
         self.hull_id = self.model.body(HULL_BODY).id
         self.actuator_ids = [self.model.actuator(n).id for n in ACTUATORS]
         self.ctrl_range = self.model.actuator_ctrlrange[self.actuator_ids].copy()
-        self._external = [0.0, 0.0, 0.0]
+        self.substep_contacts: list[tuple[float, int, int]] = []
         self._qpos = memoryview(self.data.qpos)
         self._qvel = memoryview(self.data.qvel)
         self._ctrl = memoryview(self.data.ctrl)
-        surge = self.actuator_ids[0]
-        lo, hi = self.ctrl_range[0]
-        ctrl = self._ctrl
-        ranges = [tuple(map(float, self.ctrl_range[i])) for i in range(3)]
-        (l1, h1), (l5, h5), (l6, h6) = ranges
-        i1, i5, i6 = self.actuator_ids
-
-        def ctrl_surge() -> float:
-            return min(max(ctrl[surge], lo), hi)
-
-        def ctrl_all() -> tuple[float, float, float]:
-            return (
-                min(max(ctrl[i1], l1), h1),
-                min(max(ctrl[i5], l5), h5),
-                min(max(ctrl[i6], l6), h6),
-            )
-
-        if self.config.dynamics == "paper-exact":
-            if self.dof != 5:
-                raise ValueError("the paper-exact dynamics exist for the 5-DOF set-up only")
-            make, ctrl_surge = make_kernel_5dof_paper_exact, ctrl_all  # type: ignore[assignment]
+        if self.config.hydro_backend == "plugin":
+            self.hydro: PluginHydro | PythonHydro = PluginHydro(self.model, self.data, self.hull_id)
         else:
-            make = make_kernel_5dof if self.dof == 5 else make_kernel_6dof
-
-        gravity = float(np.linalg.norm(self.model.opt.gravity))
-        kernel = make(
-            self.params,
-            gravity,
-            self._qpos,
-            self._qvel,
-            memoryview(self.data.qfrc_passive),
-            ctrl_surge,
-            self.current_ned,
-            self._external,
-        )
-        key = callbacks.register(self.data, kernel)
-        self._finalizer = weakref.finalize(self, callbacks.unregister, key)
+            ranges = [tuple(map(float, self.ctrl_range[i])) for i in range(3)]
+            self.hydro = PythonHydro(
+                self.model,
+                self.data,
+                self.params,
+                self.config.dynamics,
+                self.dof,
+                self.actuator_ids,
+                ranges,  # type: ignore[arg-type]
+            )
+        self.hydro.set_current(self.current_ned)
         self._warnings = [self.data.warning[int(w)] for w in _WATCHED_WARNINGS]
         self._ids = tuple(self.actuator_ids)
         self.reset()
@@ -133,7 +111,7 @@ class Simulator:
     # -- lifecycle ---------------------------------------------------------------------
     def close(self) -> None:
         """Stop applying forces for this simulator (also done when it is collected)."""
-        self._finalizer()
+        self.hydro.close()
 
     def __enter__(self) -> Simulator:
         return self
@@ -168,24 +146,49 @@ class Simulator:
             self.data.qvel[:3] = frames.ned_to_mj(v_ned)
             self.data.qvel[3:6] = frames.ned_to_mj(nu[3:])
         self.data.ctrl[:] = 0.0
-        self._external[:] = (0.0, 0.0, 0.0)
-        callbacks.forward(self.model, self.data)
+        self.hydro.after_reset()
+        self.hydro.set_external((0.0, 0.0, 0.0))
+        self.hydro.forward()
         self._warning_counts = [w.number for w in self._warnings]
 
     # -- stepping ----------------------------------------------------------------------
     def set_external_force(self, force_body: Sequence[float]) -> None:
         """A constant extra force [X, Y, Z] in the body frame FRD (for tests and studies)."""
-        self._external[:] = (float(f) for f in force_body)
+        self.hydro.set_external(force_body)
+
+    def set_current(self, current_ned: Sequence[float]) -> None:
+        """The water velocity (NED, m/s) the hull moves through from now on."""
+        self.current_ned = (float(current_ned[0]), float(current_ned[1]), float(current_ned[2]))
+        self.hydro.set_current(self.current_ned)
+
+    def forward(self) -> None:
+        """``mj_forward`` with the hydrodynamics: fills qacc, sensors, contacts for now."""
+        self.hydro.forward()
 
     def step(self, tau1: float, tau5: float, tau6: float) -> None:
-        """Hold (surge force, pitch torque, yaw torque) for one control period."""
+        """Hold (surge force, pitch torque, yaw torque) for one control period.
+
+        Contacts are looked at after every physics substep: ``substep_contacts`` lists
+        (time, geom1, geom2) of each contact seen during this call.
+        """
         ctrl, (i1, i5, i6) = self._ctrl, self._ids
         ctrl[i1] = tau1
         ctrl[i5] = tau5
         ctrl[i6] = tau6
-        callbacks.step(self.model, self.data, self.n_substeps)
-        if not math.isfinite(self._qpos[0] + self._qpos[1] + self._qpos[2] + self._qvel[0]):
-            self._diverged("non-finite state")
+        data, seen, advance = self.data, self.substep_contacts, self.hydro.step
+        seen.clear()
+        for _ in range(self.n_substeps):
+            t = data.time
+            advance(1)
+            if data.ncon:  # the contacts of the state this substep started from
+                con = data.contact
+                seen.extend((t, int(con.geom1[i]), int(con.geom2[i])) for i in range(data.ncon))
+        qpos, qvel = self._qpos, self._qvel
+        speed2 = sum(v * v for v in qvel)  # nv <= 6: cheaper than numpy here
+        if not math.isfinite(qpos[0] + qpos[1] + qpos[2]):
+            self._diverged("non-finite position")
+        if not speed2 < MAX_SPEED2:
+            self._diverged("velocity non-finite or beyond 1e4")
         for i, w in enumerate(self._warnings):
             if w.number != self._warning_counts[i]:
                 self._diverged(f"MuJoCo warning {_WATCHED_WARNINGS[i].name}")
