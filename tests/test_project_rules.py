@@ -86,7 +86,7 @@ FORBIDDEN = {
     "currents": {"vehicle", "scenario", "mission", "studies", "envs", "viewer"},
     "scenario": {"mission", "studies", "envs", "viewer"},
     "mission": {"studies", "envs", "viewer"},
-    "studies": {"viewer", "envs"},
+    "studies": {"viewer"},
     "envs": {"studies", "viewer"},
 }
 

@@ -329,7 +329,25 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--host", default="127.0.0.1")
     v.add_argument("--port", type=int, default=8080)
     v.set_defaults(fn=cmd_view)
+    for area in ("studies.campaign_cli", "envs.cli"):
+        _add_area_commands(sub, area)
     return p
+
+
+def _add_area_commands(sub: argparse._SubParsersAction, area: str) -> None:
+    """Subcommands an area defines itself (``add_commands(sub)``): sweep, tune, env-eval.
+
+    Their heavy dependencies (ray, gymnasium) are imported only when a command runs.
+    """
+    import importlib
+
+    try:
+        module = importlib.import_module(f".{area}", __package__)
+    except ModuleNotFoundError as exc:
+        if exc.name and exc.name.startswith(__package__ or "uuv_mujoco"):
+            return  # the area is not there
+        raise
+    module.add_commands(sub)
 
 
 def main(argv: list[str] | None = None) -> int:

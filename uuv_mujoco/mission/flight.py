@@ -13,9 +13,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from control import LOSGuidance
 from planning import PlanStatus
 
+from ..currents import ConstantCurrent
 from ..errors import UserInputError
 from ..scenario import Scenario
 from ..scenario.scene import compose_spec
@@ -61,9 +61,7 @@ class Flight:
         sc = scenario
         spec = compose_spec(sc)
         try:
-            self.sim = Simulator(
-                sc.vehicle_config(), sc.timing.control_dt, sc.current_ned, spec=spec
-            )
+            self.sim = Simulator(sc.vehicle_config(), sc.timing.control_dt, spec=spec)
         except ValueError as exc:  # MuJoCo's compiler on what the scenario put in the scene
             msg = " ".join(str(exc).split())
             raise UserInputError(f"{sc.label}: MuJoCo cannot build the scene: {msg}") from None
@@ -98,14 +96,11 @@ class Flight:
             d = self.waypoints[0] - start
             psi = math.atan2(d[1], d[0]) if math.hypot(d[0], d[1]) > 1e-9 else 0.0
         self.sim.reset(start, theta=init.theta, psi=psi, body_velocity=(init.u, 0, 0, 0, 0, 0))
-        self.guidance = LOSGuidance(
-            self.waypoints,
-            acceptance_radius=sc.guidance.acceptance_radius,
-            mode=sc.guidance.mode,
-            lookahead=sc.guidance.lookahead,
-            switch_on_pass=sc.guidance.switch_on_pass,
-            start=tuple(start),
-        )
+        self.guidance = sc.guidance.build(self.waypoints, start, self.dt)
+        self.current = sc.current_model()
+        self._steady = isinstance(self.current, ConstantCurrent)
+        self._water = tuple(float(v) for v in self.current.velocity(0.0, start))
+        self.sim.set_current(self._water)
         self.pitch_ctrl, self.yaw_ctrl = sc.controller.build()
         lo, hi = self.sim.ctrl_range[0]
         self.surge = sc.surge.build(
@@ -141,13 +136,19 @@ class Flight:
             return self._finish(s.t, "done")
         if self.log.n >= self.n_max:
             return self._finish(s.t, "time_limit")
+        if not self._steady:  # the water the hull meets now, for this control period
+            v = self.current.velocity(s.t, (s.x, s.y, s.z))
+            self._water = (float(v[0]), float(v[1]), float(v[2]))
+            sim.set_current(self._water)
+        cn, ce, cd = self._water
         ct = math.cos(s.theta)
         tau6 = self.yaw_ctrl(cmd.psi_d - s.psi, -s.r / ct)
         tau5 = self.pitch_ctrl(cmd.theta_d - s.theta, -s.q)
         tau1 = self.surge.update(s.u, dt)
         self.log.append(
             (s.t, s.x, s.y, s.z, s.theta, s.psi, s.u, s.v, s.w, s.q, s.r, tau1, tau5, tau6,
-             s.phi, s.p, cmd.psi_d, cmd.theta_d, cmd.waypoint_index, cmd.cross_track_error)
+             s.phi, s.p, cmd.psi_d, cmd.theta_d, cmd.waypoint_index, cmd.cross_track_error,
+             cmd.cross_track_horizontal, cmd.cross_track_vertical, cn, ce, cd)
         )  # fmt: skip
         try:
             sim.step(tau1, tau5, tau6)

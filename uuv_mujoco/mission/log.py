@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+# cross_track_h/_v: signed cross-track errors of the active segment (+ starboard, + below);
+# current_*: the water velocity (NED) the vehicle met at this step.
 COLUMNS = (
     "t", "x", "y", "z", "theta", "psi", "u", "v", "w", "q", "r",
     "tau1", "tau5", "tau6", "phi", "p", "psi_d", "theta_d", "waypoint", "cross_track",
+    "cross_track_h", "cross_track_v", "current_n", "current_e", "current_d",
 )  # fmt: skip
 INDEX = {name: i for i, name in enumerate(COLUMNS)}
 

@@ -13,6 +13,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from ..currents.config import MODEL_NAMES as CURRENT_MODELS
+
 
 class ScenarioError(ValueError):
     """Bad scenario input. ``str()`` is one line: ``<file>: <field path>: <what is wrong>``."""
@@ -61,6 +63,8 @@ def _loc_path(loc: tuple[int | str, ...]) -> str:
             continue
         # pydantic adds union members (discriminator tags, type names) to the location.
         if part in ("sphere", "box", "cylinder", "capsule", "mesh") and out.endswith("]"):
+            continue
+        if part in CURRENT_MODELS and out == "current":  # the [current] union's tags
             continue
         if any(ch in part for ch in "[]()") or part in _UNION_MEMBER_NAMES:
             continue

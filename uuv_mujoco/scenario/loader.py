@@ -23,6 +23,7 @@ from pydantic import ValidationError
 
 from control import FuzzyController, PDController
 
+from ..currents import CurrentError, CurrentModel, build_current
 from ..vehicle.model import load_spec, read_params_from_spec
 from . import obstacles as obs
 from . import settings as st
@@ -134,17 +135,12 @@ def _resolve(
         description=f.description,
         seed=f.seed,
         vehicle=st.VehicleSettings(f.vehicle.dof, f.vehicle.restoring, overrides, initial),
-        current_ned=frozen_array(f.current.velocity_ned),
+        current=_current(f, base_dir, ws),
         workspace=ws,
         route=route,
         obstacles=tuple(records),
         planner=planner,
-        guidance=st.GuidanceSettings(
-            f.guidance.mode,
-            float(f.guidance.acceptance_radius),
-            float(f.guidance.lookahead),
-            f.guidance.switch_on_pass,
-        ),
+        guidance=_guidance(f),
         controller=_controller(f, base_dir),
         surge=st.SurgeSettings(float(f.surge.cruise_speed), f.surge.kp, f.surge.ki),
         timing=st.TimingSettings(
@@ -163,6 +159,33 @@ def _resolve(
     for w in found_warnings:
         warnings.warn(f"{label}: {w}", ScenarioWarning, stacklevel=4)
     return scenario
+
+
+def _guidance(f: ScenarioFile) -> st.GuidanceSettings:
+    g = f.guidance
+    options = {k: getattr(g, k) for k in ("sigma", "sigma_vertical", "gamma", "gamma_vertical",
+               "on_switch") if getattr(g, k) is not None}  # fmt: skip
+    for key in ("beta_max", "alpha_max"):
+        deg = getattr(g, f"{key}_deg")
+        if deg is not None:
+            options[key] = math.radians(deg)
+    mode = g.mode or ("point" if g.law == "los" else "lookahead")
+    return st.GuidanceSettings(
+        mode,
+        float(g.acceptance_radius),
+        float(g.lookahead),
+        g.switch_on_pass,
+        law=g.law,
+        lookahead_vertical=None if g.lookahead_vertical is None else float(g.lookahead_vertical),
+        law_options=MappingProxyType(options),
+    )
+
+
+def _current(f: ScenarioFile, base_dir: Path, ws: st.Workspace) -> CurrentModel:
+    try:
+        return build_current(f.current, base_dir, ws.bounds_min, ws.bounds_max, f.seed)
+    except CurrentError as exc:
+        raise FieldError(exc.loc, exc.message) from None
 
 
 def _controller(f: ScenarioFile, base_dir: Path) -> st.ControllerSettings:

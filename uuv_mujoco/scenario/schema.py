@@ -11,6 +11,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..currents.config import ConstantCurrentFile, CurrentFile
+
 # Coordinates and sizes are bounded, so no workspace overflows float arithmetic or MuJoCo.
 MAX_COORD = 1e6  # m
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -72,10 +74,6 @@ class VehicleFile(_Model):
             if n != OVERRIDABLE[name]:
                 raise ValueError(f"overrides.{name}: needs {OVERRIDABLE[name]} number(s), got {n}")
         return self
-
-
-class CurrentFile(_Model):
-    velocity_ned: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 class WorkspaceFile(_Model):
@@ -185,10 +183,29 @@ class PlannerFile(_Model):
 
 
 class GuidanceFile(_Model):
-    mode: Literal["point", "lookahead"] = "point"
+    # "los": the lookahead/point law of control/los.py; "ilos" (Borhaug et al. 2008) and
+    # "alos" (Fossen and Aguiar 2024) reject an unknown current and need mode "lookahead".
+    law: Literal["los", "ilos", "alos"] = "los"
+    mode: Literal["point", "lookahead"] | None = None  # None: point for los, else lookahead
     acceptance_radius: Length = 3.0
     lookahead: Length = 6.0
+    lookahead_vertical: Length | None = None  # default: lookahead
     switch_on_pass: bool = True
+    # ILOS integral gains (m/s) and ALOS adaptation gains (rad/(m s)); None: the defaults of
+    # control.los_laws (critically damped on the design speed).
+    sigma: Annotated[float, Field(allow_inf_nan=False, gt=0, le=100)] | None = None
+    sigma_vertical: Annotated[float, Field(allow_inf_nan=False, gt=0, le=100)] | None = None
+    gamma: Annotated[float, Field(allow_inf_nan=False, gt=0, le=100)] | None = None
+    gamma_vertical: Annotated[float, Field(allow_inf_nan=False, gt=0, le=100)] | None = None
+    beta_max_deg: Annotated[float, Field(allow_inf_nan=False, gt=0, lt=90)] | None = None
+    alpha_max_deg: Annotated[float, Field(allow_inf_nan=False, gt=0, lt=90)] | None = None
+    on_switch: Literal["project", "keep", "reset"] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> GuidanceFile:
+        if self.law != "los" and self.mode == "point":
+            raise ValueError(f'mode: law "{self.law}" steers along segments: use "lookahead"')
+        return self
 
 
 class PDAxisFile(_Model):
@@ -256,7 +273,7 @@ class ScenarioFile(_Model):
     description: str = ""
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     vehicle: VehicleFile = Field(default_factory=VehicleFile)
-    current: CurrentFile = Field(default_factory=CurrentFile)
+    current: CurrentFile = Field(default_factory=ConstantCurrentFile)
     workspace: WorkspaceFile
     route: RouteFile
     obstacles: Annotated[list[ObstacleFile], Field(max_length=10_000)] = Field(default_factory=list)

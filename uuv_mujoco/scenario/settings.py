@@ -6,6 +6,7 @@ make the planner, controllers and surge loop they describe.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -15,9 +16,10 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from control import FuzzyController, PDController, SurgeController
+from control import FuzzyController, LOSGuidance, PDController, SurgeController
 from planning import RRT, PlanningProblem, RRTStar
 
+from ..currents import ConstantCurrent, CurrentModel, GriddedCurrent, ProfileCurrent
 from ..vehicle.model import VehicleConfig
 from . import obstacles as obs
 from .errors import ScenarioError
@@ -103,6 +105,24 @@ class GuidanceSettings:
     acceptance_radius: float
     lookahead: float
     switch_on_pass: bool
+    law: Literal["los", "ilos", "alos"] = "los"
+    lookahead_vertical: float | None = None
+    law_options: Mapping[str, Any] = field(default_factory=dict)  # control.los_laws keywords
+
+    def build(self, waypoints: FloatArray, start: FloatArray, dt: float) -> LOSGuidance:
+        """The guidance for a route flown from ``start`` and updated every ``dt``."""
+        return LOSGuidance(
+            waypoints,
+            acceptance_radius=self.acceptance_radius,
+            mode=self.mode,
+            lookahead=self.lookahead,
+            switch_on_pass=self.switch_on_pass,
+            start=tuple(start),
+            law=self.law,
+            dt=dt,
+            lookahead_vertical=self.lookahead_vertical,
+            **dict(self.law_options),
+        )
 
 
 @dataclass(frozen=True)
@@ -160,7 +180,7 @@ class Scenario:
     description: str
     seed: int  # planner seed
     vehicle: VehicleSettings
-    current_ned: FloatArray
+    current: CurrentModel  # the built model; current_model() hands out fresh copies
     workspace: Workspace
     route: Route
     obstacles: tuple[obs.Obstacle, ...]
@@ -205,6 +225,20 @@ class Scenario:
             restoring=self.vehicle.restoring,
             overrides=self.vehicle.overrides,
         )
+
+    @property
+    def current_ned(self) -> FloatArray | None:
+        """The constant current's NED velocity, or None when the current varies."""
+        c = self.current
+        return c.velocity(0.0, self.route.start) if isinstance(c, ConstantCurrent) else None
+
+    def current_model(self) -> CurrentModel:
+        """A fresh current for one flight (a Gauss-Markov process restarts from its seed)."""
+        if isinstance(self.current, ConstantCurrent | GriddedCurrent | ProfileCurrent):
+            return self.current  # stateless
+        model = copy.deepcopy(self.current)
+        model.reset()
+        return model
 
     def initial_position(self) -> FloatArray:
         p = self.vehicle.initial.position

@@ -65,7 +65,7 @@ class Simulator:
         self,
         config: VehicleConfig | None = None,
         control_dt: float = 0.01,
-        current_ned: Sequence[float] = (0.0, 0.0, 0.0),
+        current_ned: Sequence[float] | None = (0.0, 0.0, 0.0),
         spec: mujoco.MjSpec | None = None,
     ):
         self.config = config or VehicleConfig()
@@ -79,7 +79,9 @@ class Simulator:
                 f"{self.config.physics_dt}"
             )
         self.control_dt = control_dt
-        self.current_ned = tuple(float(c) for c in current_ned)
+        self.current_ned = tuple(
+            float(c) for c in (current_ned if current_ned is not None else (0.0, 0.0, 0.0))
+        )
         self.model, self.params = build_vehicle(self.config, spec)
         self.data = mujoco.MjData(self.model)
         self.dof = self.config.dof
