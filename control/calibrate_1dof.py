@@ -13,7 +13,12 @@ and psi_d = 0.57 rad from rest at 0. The error rate given to the controllers is 
 ``python -m control.calibrate_1dof`` runs a seeded ``scipy.optimize.differential_evolution``
 over (gain_e, gain_de) per axis, minimising :func:`control.step_metrics.itae_objective`, and
 prints the metrics of the PD, the literal FLC and the calibrated FLC. The values it finds are the
-``CALIBRATED_*_SCALING`` constants in ``control.fuzzy``. scipy is imported lazily, only here.
+``CALIBRATED_*_SCALING`` constants in ``control.fuzzy``.
+
+``--controller pd`` tunes the PD's (Kp, Kd) on equal terms: the same optimiser, seed, budget
+(popsize 12, maxiter 60, polish), objective and training steps, over a box as wide relative to
+the paper's gains as the FLC's. The values it finds are the ``TUNED_PD_*`` constants in
+``control.pd``. scipy is imported lazily, only here.
 """
 
 from __future__ import annotations
@@ -47,8 +52,10 @@ SUBSTEPS = 4
 DURATION = 10.0
 SET_POINTS = {"theta": 0.52, "psi": 0.57}
 AXES = ("theta", "psi")
-#: Search box for (gain_e, gain_de).
+#: Search box for the FLC's (gain_e, gain_de).
 BOUNDS = ((0.2, 30.0), (0.05, 30.0))
+#: Search box for the PD's (Kp, Kd): wide enough that no tuned gain sits on its edge.
+PD_BOUNDS = ((100.0, 30000.0), (1.0, 3000.0))
 
 
 def simulate_1dof(
@@ -112,11 +119,20 @@ def _flc(axis: str, gains: tuple[float, float], **kw) -> FuzzyController:
 PAPER_FLC = {"psi": (0.1271, 3.88), "theta": (0.0048, 1.52)}
 
 
-def objective(gains: np.ndarray, axis: str, kind: str = "itae", **kw) -> float:
+def _pd(axis: str, gains: tuple[float, float]) -> PDController:
+    base = PDController.paper_pitch() if axis == "theta" else PDController.paper_yaw()
+    return PDController(float(gains[0]), float(gains[1]), base.limit, base.wrap_error)
+
+
+def objective(
+    gains: np.ndarray, axis: str, kind: str = "itae", controller: str = "flc", **kw
+) -> float:
     """``kind="itae"``: :func:`itae_objective` (the calibration). ``kind="paper"``: squared
     relative distance of (D, T_r) to the paper's FLC (an identification, for comparison)."""
     sp = SET_POINTS[axis]
-    t, y, _ = simulate_1dof(_flc(axis, (gains[0], gains[1]), **kw), sp)
+    g = (gains[0], gains[1])
+    ctrl = _pd(axis, g) if controller == "pd" else _flc(axis, g, **kw)
+    t, y, _ = simulate_1dof(ctrl, sp)
     if kind == "itae":
         return itae_objective(t, sp - y, sp)
     m = step_metrics(t, sp - y, sp)
@@ -127,14 +143,21 @@ def objective(gains: np.ndarray, axis: str, kind: str = "itae", **kw) -> float:
 
 
 def calibrate(
-    axis: str, seed: int = 0, maxiter: int = 60, popsize: int = 12, kind: str = "itae", **kw
+    axis: str,
+    seed: int = 0,
+    maxiter: int = 60,
+    popsize: int = 12,
+    kind: str = "itae",
+    controller: str = "flc",
+    **kw,
 ) -> tuple:
-    """Seeded differential evolution over (gain_e, gain_de); returns (gains, objective)."""
+    """Seeded differential evolution over the FLC's (gain_e, gain_de) or the PD's (Kp, Kd);
+    returns (gains, objective). Both get the same optimiser, seed and budget."""
     from scipy.optimize import differential_evolution
 
     res = differential_evolution(
-        functools.partial(objective, axis=axis, kind=kind, **kw),
-        BOUNDS,
+        functools.partial(objective, axis=axis, kind=kind, controller=controller, **kw),
+        PD_BOUNDS if controller == "pd" else BOUNDS,
         seed=seed,
         maxiter=maxiter,
         popsize=popsize,
@@ -172,20 +195,34 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--maxiter", type=int, default=60)
     ap.add_argument("--objective", choices=("itae", "paper"), default="itae")
+    ap.add_argument("--controller", choices=("flc", "pd"), default="flc", help="what to tune")
     ap.add_argument("--no-search", action="store_true", help="only report the current constants")
     args = ap.parse_args(argv)
-    rows: dict[str, dict[str, dict]] = {"pd": {}, "flc_literal": {}, "flc_calibrated": {}}
+    rows: dict[str, dict[str, dict]] = {
+        "pd": {}, "pd_tuned": {}, "flc_literal": {}, "flc_calibrated": {}
+    }  # fmt: skip
     pds = {"theta": PDController.paper_pitch(), "psi": PDController.paper_yaw()}
+    tuned = {"theta": PDController.tuned_pitch(), "psi": PDController.tuned_yaw()}
     lits = {"theta": FuzzyController.paper_pitch(), "psi": FuzzyController.paper_yaw()}
     cals = {"theta": FuzzyController.calibrated_pitch(), "psi": FuzzyController.calibrated_yaw()}
     for axis in AXES:
         rows["pd"][axis] = evaluate(pds[axis], axis)
+        rows["pd_tuned"][axis] = evaluate(tuned[axis], axis)
         rows["flc_literal"][axis] = evaluate(lits[axis], axis)
         rows["flc_calibrated"][axis] = evaluate(cals[axis], axis)
         if not args.no_search:
-            gains, fun = calibrate(axis, seed=args.seed, maxiter=args.maxiter, kind=args.objective)
-            print(f"{axis}: gain_e={gains[0]:.6g} gain_de={gains[1]:.6g} objective={fun:.6g}")
-            rows[f"flc_search_{axis}"] = {a: evaluate(_flc(a, gains), a) for a in AXES}
+            gains, fun = calibrate(
+                axis, seed=args.seed, maxiter=args.maxiter, kind=args.objective,
+                controller=args.controller,
+            )  # fmt: skip
+            names = ("kp", "kd") if args.controller == "pd" else ("gain_e", "gain_de")
+            print(
+                f"{axis}: {names[0]}={gains[0]:.6g} {names[1]}={gains[1]:.6g} objective={fun:.6g}"
+            )
+            make = _pd if args.controller == "pd" else _flc
+            rows[f"{args.controller}_search_{axis}"] = {
+                a: evaluate(make(a, gains), a) for a in AXES
+            }
     print(metrics_table(rows))
 
 

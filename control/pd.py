@@ -26,6 +26,8 @@ __all__ = [
     "KD_YAW",
     "KP",
     "TORQUE_LIMIT",
+    "TUNED_PD_PITCH",
+    "TUNED_PD_YAW",
     "FilteredDifference",
     "PDController",
     "error_rate",
@@ -35,6 +37,12 @@ KP: float = 7000.0
 KD_PITCH: float = 346.0
 KD_YAW: float = 155.25
 TORQUE_LIMIT: float = 200.0
+# (Kp, Kd) tuned on equal terms with the FLC's scaling: ``python -m control.calibrate_1dof
+# --controller pd`` (seeded DE, popsize 12, maxiter 60, the same ITAE + overshoot objective
+# on the same 1-DOF steps), kept to 3 significant digits. Kd ends on the box's edge: on this
+# plant the objective keeps rewarding stiffer, near bang-bang control (see docs/control.md).
+TUNED_PD_PITCH: tuple[float, float] = (19900.0, 3000.0)
+TUNED_PD_YAW: tuple[float, float] = (19600.0, 3000.0)
 
 
 def error_rate(measured_rate: float, desired_rate: float = 0.0) -> float:
@@ -70,6 +78,16 @@ class PDController:
     def paper_yaw(cls) -> PDController:
         """Kp = 7000, Kd_r = 155.25, saturated to +-200 N m, yaw error wrapped."""
         return cls(KP, KD_YAW, TORQUE_LIMIT, wrap_error=True, name="paper_yaw")
+
+    @classmethod
+    def tuned_pitch(cls) -> PDController:
+        """``TUNED_PD_PITCH`` gains, saturated to +-200 N m."""
+        return cls(*TUNED_PD_PITCH, TORQUE_LIMIT, wrap_error=False, name="tuned_pitch")
+
+    @classmethod
+    def tuned_yaw(cls) -> PDController:
+        """``TUNED_PD_YAW`` gains, saturated to +-200 N m, yaw error wrapped."""
+        return cls(*TUNED_PD_YAW, TORQUE_LIMIT, wrap_error=True, name="tuned_yaw")
 
     def __call__(self, error: float, error_rate: float) -> float:
         if self.wrap_error and not (-math.pi <= error < math.pi):

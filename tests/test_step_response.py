@@ -6,33 +6,46 @@ import json
 import math
 from pathlib import Path
 
+import pytest
+
 from uuv_mujoco.cli import main
 from uuv_mujoco.studies import step_response as sr
 
 
 def test_step_response_command_writes_table_metrics_and_plots(tmp_path: Path) -> None:
     out = tmp_path / "sr"
-    assert main(["step-response", "--out", str(out), "--quiet"]) == 0
+    assert main(["step-response", "--out", str(out), "--quiet", "--no-missions"]) == 0
     metrics = json.loads((out / "metrics.json").read_text())
-    for name in ("flc", "flc_literal", "pd"):
+    keys = {"mse", "steady_state_error", "overshoot", "response_time", "peak_torque",
+            "saturation_fraction"}  # fmt: skip
+    for name in ("flc", "flc_literal", "pd", "pd_tuned"):
         for angle in ("psi", "theta"):
-            assert set(metrics[name][angle]) == {
-                "mse",
-                "steady_state_error",
-                "overshoot",
-                "response_time",
-            }
-    for f in (
-        "table.md",
-        "trajectory_flc.csv",
-        "trajectory_pd.csv",
-        "step_psi.png",
-        "step_theta.png",
-    ):
+            assert set(metrics[name][angle]) == keys
+    assert set(metrics["heldout"]) == {"0.2", "0.8", "1.2"}
+    assert set(metrics["heldout"]["0.8"]) == {"flc", "flc_literal", "pd", "pd_tuned"}
+    for f in ("table.md", "trajectory_flc.csv", "trajectory_pd_tuned.csv", "step_psi.png",
+              "step_theta.png"):  # fmt: skip
         assert (out / f).is_file(), f
-    assert "1e-10" in (out / "table.md").read_text() or "1e-10" in (
-        out / "table.md"
-    ).read_text().replace("1e-10", "1e-10")
+    table = (out / "table.md").read_text()
+    # The table shows what metrics.json holds, row by row.
+    row = next(line for line in table.splitlines() if line.startswith("| pd_tuned |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert float(cells[3]) == pytest.approx(metrics["pd_tuned"]["psi"]["overshoot"], rel=1e-2)
+    assert float(cells[6]) == pytest.approx(
+        metrics["pd_tuned"]["psi"]["saturation_fraction"], rel=1e-2, abs=1e-3
+    )
+    assert sum(line.startswith("| 1.2 |") for line in table.splitlines()) == 4
+    # Every honest MSE of the training step is far above the paper's 1e-10 ... 1e-8.
+    assert all(metrics[k][a]["mse"] > 1e-3 for k in ("flc", "pd") for a in ("psi", "theta"))
+
+
+def test_the_tuned_pd_was_tuned_like_the_flc() -> None:
+    from control.calibrate_1dof import calibrate
+    from control.pd import TUNED_PD_PITCH
+
+    gains, _ = calibrate("theta", controller="pd", maxiter=60, popsize=12, seed=0)
+    assert gains[0] == pytest.approx(TUNED_PD_PITCH[0], rel=5e-3)
+    assert gains[1] == pytest.approx(TUNED_PD_PITCH[1], rel=5e-3)
 
 
 def test_the_papers_claims_on_our_vehicle() -> None:

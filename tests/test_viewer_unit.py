@@ -237,3 +237,46 @@ def test_speed_dropdown_follows_a_speed_set_from_python(scenario: Scenario) -> N
         assert app.runner.speed == 0.5
         time.sleep(0.3)
         assert app.speed_dd.value == "0.5" and app.runner.speed == 0.5
+
+
+def test_current_arrows_point_downstream_in_the_viewer_frame() -> None:
+    pts = geometry.current_grid(np.array([10.0, 0.0, 5.0]), spacing=6.0, n=5)
+    assert pts.shape == (25, 3) and np.allclose(pts[:, 2], 5.0)
+    assert np.allclose(pts.mean(axis=0), (10.0, 0.0, 5.0))
+    east = np.tile([0.0, 0.3, 0.0], (25, 1))  # NED east is the viewer's -y
+    segs = geometry.arrow_segments(pts, east, scale=10.0)
+    assert segs.shape == (75, 2, 3)
+    shafts = segs[:25]
+    d = shafts[:, 1] - shafts[:, 0]
+    assert np.allclose(d, (0.0, -3.0, 0.0), atol=1e-5)
+    down = geometry.arrow_segments(pts[:1], np.array([[0.0, 0.0, 0.2]]), scale=10.0)
+    assert np.allclose(down[0, 1] - down[0, 0], (0.0, 0.0, -2.0), atol=1e-5)  # z up
+
+
+def test_the_current_is_drawn_and_charted_live(tmp_path: Path) -> None:
+    from uuv_mujoco.viewer import ViewerApp
+    from uuv_mujoco.viewer.app import current_sampler
+    from uuv_mujoco.viewer.charts import CHARTS
+
+    still = load_scenario(paths_scenarios() / "paper_mission.toml")
+    assert current_sampler(still) is None
+    sc = load_scenario(paths_scenarios() / "paper_mission_current.toml")
+    sample = current_sampler(sc)
+    assert sample is not None
+    here = np.array([0.1, 0.2, 0.0])
+    assert np.array_equal(sample(3.0, np.zeros((4, 3)), here), np.tile(here, (4, 1)))
+    assert "cross_track" in {key for key, _, _ in CHARTS}
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with ViewerApp(sc, port=port, speed=50.0, playing=True) as app:
+        assert _wait(lambda: app.runner.snapshot.rows > 300, timeout=30.0)
+        assert _wait(lambda: app.nodes.current.visible, timeout=5.0)
+        xte = app.charts.handles["cross_track"].data
+        assert len(xte) == 3 and len(xte[0]) > 10
+
+
+def paths_scenarios() -> Path:
+    from uuv_mujoco import paths
+
+    return paths.scenarios_dir()

@@ -200,19 +200,20 @@ def cmd_open_loop(args: argparse.Namespace) -> int:
 
 def cmd_step_response(args: argparse.Namespace) -> int:
     from .outputs import write_atomic, write_csv, write_json
+    from .studies import controller_study as cs
     from .studies import step_response as sr
     from .studies.plots import plot_step_responses
 
     out = _out(args, "runs/step-response")
-    results = sr.run_experiment(dof=args.dof, surge_speed=args.surge_speed)
-    metrics = {k: v["metrics"] for k, v in results.items()}
-    write_json(
-        out / "metrics.json", {**metrics, "claims": sr.claims(metrics), "paper": sr.PAPER_TABLE2}
+    result = cs.study(
+        dof=args.dof, surge_speed=args.surge_speed, with_missions=not args.no_missions
     )
-    write_atomic(out / "table.md", sr.table_markdown(metrics, args.dof, args.surge_speed))
-    for name, v in results.items():
-        write_csv(out / f"trajectory_{name}.csv", sr.COLUMNS, v["rows"])
-    plot_step_responses(out, {k: v["rows"] for k, v in results.items()}, sr.COLUMNS)
+    rows = result.pop("rows")
+    write_json(out / "metrics.json", result)
+    write_atomic(out / "table.md", cs.table_markdown(result, args.dof, args.surge_speed))
+    for name, r in rows.items():
+        write_csv(out / f"trajectory_{name}.csv", sr.COLUMNS, r)
+    plot_step_responses(out, rows, sr.COLUMNS)
     if not args.quiet:
         print((out / "table.md").read_text())
     return EXIT_OK
@@ -306,6 +307,7 @@ def build_parser() -> argparse.ArgumentParser:
     st = sub.add_parser("step-response", help="the paper's FLC vs PD step response (Table 2)")
     st.add_argument("--dof", type=int, choices=(5, 6), default=5)
     st.add_argument("--surge-speed", type=float, default=0.0, help="m/s; 0 = surge off")
+    st.add_argument("--no-missions", action="store_true", help="skip the bundled missions")
     common(st)
     st.set_defaults(fn=cmd_step_response)
 

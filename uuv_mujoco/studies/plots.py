@@ -16,7 +16,7 @@ def plot_step_responses(out_dir: Path, runs: dict[str, np.ndarray], columns: Seq
     """Figures 4-6: psi and theta against the set point and its +-5 % band, overlaid."""
     idx = {k: i for i, k in enumerate(columns)}
     files = []
-    styles = {"flc": "b-", "flc_literal": "g:", "pd": "r-."}
+    styles = {"flc": "b-", "flc_literal": "g:", "pd": "r-.", "pd_tuned": "m--"}
     for angle, setp, fname in (
         ("psi", "psi_d", "step_psi.png"),
         ("theta", "theta_d", "step_theta.png"),

@@ -60,11 +60,13 @@ Controller = Callable[[float, float], float]
 
 
 def controllers() -> dict[str, tuple[Controller, Controller]]:
-    """name -> (pitch, yaw) controllers of the experiment."""
+    """name -> (pitch, yaw) controllers of the experiment. ``flc`` and ``pd_tuned`` were tuned
+    on equal terms (control.calibrate_1dof: same optimiser, objective, budget and steps)."""
     return {
         "flc": (FuzzyController.calibrated_pitch(), FuzzyController.calibrated_yaw()),
         "flc_literal": (FuzzyController.paper_pitch(), FuzzyController.paper_yaw()),
         "pd": (PDController.paper_pitch(), PDController.paper_yaw()),
+        "pd_tuned": (PDController.tuned_pitch(), PDController.tuned_yaw()),
     }
 
 
@@ -76,6 +78,8 @@ def simulate_step(
     duration: float = DURATION,
     control_dt: float = 0.01,
     sim: Simulator | None = None,
+    psi_step: float = PSI_STEP,
+    theta_step: float = THETA_STEP,
 ) -> np.ndarray:
     """Rows of ``COLUMNS``, one per control step, from rest at 5 m depth."""
     own = sim is None
@@ -88,10 +92,10 @@ def simulate_step(
         out = np.empty((n + 1, len(COLUMNS)))
         for k in range(n + 1):
             s = sim.state()
-            tau6 = yaw(PSI_STEP - s.psi, -s.r / math.cos(s.theta))
-            tau5 = pitch(THETA_STEP - s.theta, -s.q)
+            tau6 = yaw(psi_step - s.psi, -s.r / math.cos(s.theta))
+            tau5 = pitch(theta_step - s.theta, -s.q)
             tau1 = surge.update(s.u, control_dt) if surge_speed > 0 else 0.0
-            out[k] = (s.t, s.theta, s.psi, s.q, s.r, s.u, tau1, tau5, tau6, THETA_STEP, PSI_STEP)
+            out[k] = (s.t, s.theta, s.psi, s.q, s.r, s.u, tau1, tau5, tau6, theta_step, psi_step)
             if k < n:
                 sim.step(tau1, tau5, tau6)
         return out
@@ -100,12 +104,22 @@ def simulate_step(
             sim.close()
 
 
+TORQUE_LIMIT = 200.0  # N m, both attitude axes (the MJCF's ctrlrange)
+
+
 def metrics_of(rows: np.ndarray) -> dict[str, dict[str, float]]:
+    """Table 2 metrics per angle, plus the torque it took: peak |tau| and the fraction of
+    steps at the limit."""
     t = rows[:, 0]
-    return {
-        "psi": step_metrics(t, PSI_STEP - rows[:, 2], PSI_STEP),
-        "theta": step_metrics(t, THETA_STEP - rows[:, 1], THETA_STEP),
-    }
+    out = {}
+    for angle, col, sp_col, tau_col in (("psi", 2, 10, 8), ("theta", 1, 9, 7)):
+        sp = float(rows[0, sp_col])
+        m = step_metrics(t, sp - rows[:, col], sp)
+        tau = np.abs(rows[:, tau_col])
+        m["peak_torque"] = float(tau.max())
+        m["saturation_fraction"] = float(np.mean(tau >= TORQUE_LIMIT - 1e-6))
+        out[angle] = m
+    return out
 
 
 def objective(rows: np.ndarray, axis: str) -> float:
@@ -116,11 +130,17 @@ def objective(rows: np.ndarray, axis: str) -> float:
     return itae_objective(t, THETA_STEP - rows[:, 1], THETA_STEP)
 
 
-def run_experiment(dof: int = 5, surge_speed: float = 0.0) -> dict[str, object]:
-    """Every controller's trajectory and metrics."""
+def run_experiment(
+    dof: int = 5,
+    surge_speed: float = 0.0,
+    psi_step: float = PSI_STEP,
+    theta_step: float = THETA_STEP,
+) -> dict[str, object]:
+    """Every controller's trajectory and metrics on one pair of steps (the paper's by default)."""
     results: dict[str, object] = {}
     for name, (pitch, yaw) in controllers().items():
-        rows = simulate_step(pitch, yaw, dof=dof, surge_speed=surge_speed)
+        rows = simulate_step(pitch, yaw, dof=dof, surge_speed=surge_speed, psi_step=psi_step,
+                             theta_step=theta_step)  # fmt: skip
         results[name] = {"rows": rows, "metrics": metrics_of(rows)}
     return results
 
@@ -137,49 +157,3 @@ def claims(metrics: dict[str, dict[str, dict[str, float]]]) -> dict[str, bool]:
             abs(m[a]["steady_state_error"]) <= 0.01 for m in (f, p) for a in ("psi", "theta")
         ),
     }
-
-
-def table_markdown(metrics: dict[str, dict[str, dict[str, float]]], dof: int, surge: float) -> str:
-    keys = ("mse", "steady_state_error", "overshoot", "response_time")
-    head = "| controller | " + " | ".join(
-        f"{k} {a}" for a in ("psi", "theta") for k in ("MSE", "e_ss", "D", "T_r (s)")
-    )
-    lines = [
-        "# Step response: psi_d = 0.57 rad, theta_d = 0.52 rad, 10 s",
-        "",
-        f"MuJoCo vehicle, {dof}-DOF, RK4 at 0.01 s, control every 0.01 s; surge "
-        + ("off (tau1 = 0, from rest)" if surge == 0 else f"held at {surge} m/s")
-        + ".",
-        "flc = calibrated input scaling (the missions' default); flc_literal = unit scaling.",
-        "",
-        head + " |",
-        "|" + "---|" * 9,
-    ]
-
-    def fmt(v: float) -> str:
-        return "never" if math.isinf(v) else f"{v:.4g}"
-
-    for name in ("flc", "flc_literal", "pd"):
-        m = metrics[name]
-        cells = [fmt(m[a][k]) for a in ("psi", "theta") for k in keys]
-        lines.append(f"| {name} (ours) | " + " | ".join(cells) + " |")
-    for name in ("flc", "pd"):
-        m = PAPER_TABLE2[name]
-        cells = [f"{m[a][k]:.4g}" for a in ("psi", "theta") for k in keys]
-        lines.append(f"| {name} (paper) | " + " | ".join(cells) + " |")
-    c = claims(metrics)
-    lines += [
-        "",
-        "## The paper's claims on our vehicle",
-        "",
-        *(f"- {k}: {'holds' if v else 'does NOT hold'}" for k, v in c.items()),
-        "",
-        "## About the paper's MSE",
-        "",
-        "The paper prints MSE values of order 1e-10 to 1e-8. For a step of 0.57 rad that starts",
-        "at zero error 0.57 rad, mean(e^2) over 10 s is at least (0.57^2) x (time spent near the",
-        "start) / 10 s: even a response that reached the set point in 1 s would give about",
-        f"{0.57**2 * 0.5 / 10:.1e}. Values of 1e-10 are not possible; ours above are honest",
-        "mean(e^2) over the whole 10 s, sampled every control step.",
-    ]
-    return "\n".join(lines) + "\n"

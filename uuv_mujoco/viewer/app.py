@@ -12,6 +12,7 @@ import math
 import socket
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
 
@@ -19,16 +20,19 @@ import numpy as np
 import viser
 
 from .. import frames
+from ..currents import ConstantCurrent, GaussMarkovCurrent
 from ..mission.log import INDEX
 from ..scenario import Scenario
 from . import geometry
+from .charts import Charts
 from .errors import ViewerError
 from .runner import SPEED_MAX, SPEED_MIN, RunnerStats, SimRunner, Snapshot
 from .scene_nodes import MissionScene
 
+# (t, NED points, current at the vehicle) -> NED water velocity at the points
+Sampler = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 RENDER_HZ = 40.0  # scene flush rate; the bar is >= 30 Hz at the browser
 GUI_EVERY = 4  # telemetry/charts every 4th frame (10 Hz): text and plots need no more
-CHART_POINTS = 600  # decimate chart histories to about this many points
 SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "5", "10", "20", "50")
 
 
@@ -97,6 +101,7 @@ class ViewerApp:
             self.runner = SimRunner(scenario, speed=speed, playing=playing)
             self.source = self.runner
         self.scenario = scenario
+        self._water = current_sampler(scenario)
         self._speed = float(np.clip(speed, SPEED_MIN, SPEED_MAX))  # last shown in the GUI
         self._slider_t = 0.0  # last time the render loop put on the replay slider
         check_port_free(host, port)
@@ -203,29 +208,7 @@ class ViewerApp:
         self.tree_cb.on_update(lambda _: self.nodes.set_tree_visible(self.tree_cb.value))
         self.follow_cb.on_update(lambda _: setattr(self, "_follow", self.follow_cb.value))
         with gui.add_folder("Charts"):
-            self.charts = {
-                key: self._add_chart(title, labels)
-                for key, title, labels in (
-                    ("psi", "yaw [deg]", ("psi", "psi_d")),
-                    ("theta", "pitch [deg]", ("theta", "theta_d")),
-                    ("tau5", "tau_q (tau5) [N m]", ("tau5",)),
-                    ("tau6", "tau_r (tau6) [N m]", ("tau6",)),
-                    ("depth", "depth [m]", ("depth",)),
-                )
-            }
-
-    def _add_chart(self, title: str, labels: tuple[str, ...]) -> viser.GuiUplotHandle:
-        colours = ("#1f77b4", "#ff7f0e")
-        series = [{"label": "t [s]"}] + [
-            {"label": lab, "stroke": colours[i], "width": 1.5, "dash": [6, 4] if i else None}
-            for i, lab in enumerate(labels)
-        ]
-        series = [{k: v for k, v in s.items() if v is not None} for s in series]
-        data = tuple(np.zeros(1) for _ in range(len(labels) + 1))
-        return self.server.gui.add_uplot(
-            data, tuple(series), title=title, height=150,
-            scales={"x": {"time": False, "auto": True}},
-        )  # fmt: skip
+            self.charts = Charts(gui)
 
     @staticmethod
     def _speed_label(speed: float) -> str:
@@ -311,6 +294,10 @@ class ViewerApp:
                 self._follow_camera(pos, snap.pose[5])
         if gui_frame:
             self._update_gui(snap)
+            if self._water is not None and snap.log is not None and snap.rows:
+                grid = geometry.current_grid(np.asarray(snap.pose[:3]))
+                here = snap.log[snap.rows - 1, INDEX["current_n"] : INDEX["current_d"] + 1]
+                nodes.set_current(grid, self._water(snap.t, grid, here))
 
     def _follow_camera(self, pos: np.ndarray, psi: float) -> None:
         # Behind and above the hull, along its heading (viewer yaw is -psi: y points west).
@@ -356,21 +343,18 @@ class ViewerApp:
             self._slider_t = round(snap.t, 2)
             self.time_slider.value = self._slider_t
         if snap.log is not None and snap.rows:
-            self._update_charts(snap.log[: snap.rows])
+            self.charts.update(snap.log[: snap.rows])
 
-    def _update_charts(self, log: np.ndarray) -> None:
-        stride = max(1, math.ceil(len(log) / CHART_POINTS))
-        d = log[::stride]
-        if (len(log) - 1) % stride:
-            d = np.vstack([d, log[-1:]])
-        t = d[:, INDEX["t"]]
-        deg = 180.0 / math.pi
-        col = {k: d[:, INDEX[k]] for k in INDEX}
-        self.charts["psi"].data = (t, col["psi"] * deg, col["psi_d"] * deg)
-        self.charts["theta"].data = (t, col["theta"] * deg, col["theta_d"] * deg)
-        self.charts["tau5"].data = (t, col["tau5"])
-        self.charts["tau6"].data = (t, col["tau6"])
-        self.charts["depth"].data = (t, col["z"])
+
+def current_sampler(scenario: Scenario):
+    """(t, points, current at the vehicle) -> NED water velocity at the points; None in still
+    water. A spatially uniform current is the logged value everywhere; others are sampled."""
+    model = scenario.current_model()
+    if isinstance(model, ConstantCurrent) and not np.any(model.velocity(0.0, (0, 0, 0))):
+        return None
+    if isinstance(model, ConstantCurrent | GaussMarkovCurrent):
+        return lambda t, pts, here: np.tile(here, (len(pts), 1))
+    return lambda t, pts, here: np.array([model.velocity(t, p) for p in pts])
 
 
 def _banner(snap: Snapshot) -> str:

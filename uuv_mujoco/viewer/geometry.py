@@ -114,3 +114,36 @@ def workspace_box(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     hi = np.array(ws.bounds_max, dtype=float)
     centre = frames.ned_to_mj((lo + hi) / 2)
     return centre, np.abs(hi - lo)
+
+
+def current_grid(centre_ned: np.ndarray, spacing: float = 6.0, n: int = 5) -> np.ndarray:
+    """An n x n horizontal grid of NED points about ``centre_ned``, at its depth."""
+    offs = (np.arange(n) - (n - 1) / 2) * spacing
+    gx, gy = np.meshgrid(offs, offs, indexing="ij")
+    pts = np.zeros((n * n, 3))
+    pts[:, 0] = centre_ned[0] + gx.ravel()
+    pts[:, 1] = centre_ned[1] + gy.ravel()
+    pts[:, 2] = centre_ned[2]
+    return pts
+
+
+def arrow_segments(points_ned: np.ndarray, vectors_ned: np.ndarray, scale: float) -> np.ndarray:
+    """Arrows (shaft and a two-stroke head) as viewer line segments, shape (3 N, 2, 3).
+
+    An arrow is ``scale`` seconds of the flow long, so 0.3 m/s at scale 10 is 3 m.
+    """
+    p = frames.ned_to_mj(np.asarray(points_ned, dtype=float))
+    v = frames.ned_to_mj(np.asarray(vectors_ned, dtype=float)) * scale
+    tip = p + v
+    length = np.linalg.norm(v, axis=1, keepdims=True)
+    along = v / np.maximum(length, 1e-12)
+    side = np.cross(along, np.array([0.0, 0.0, 1.0]))
+    side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-12)
+    side[np.linalg.norm(side, axis=1) < 0.5] = (1.0, 0.0, 0.0)  # a vertical arrow
+    head = 0.3 * length
+    back = tip - head * along
+    segs = np.concatenate(
+        [np.stack([p, tip], 1), np.stack([tip, back + 0.5 * head * side], 1),
+         np.stack([tip, back - 0.5 * head * side], 1)]
+    )  # fmt: skip
+    return segs.astype(np.float32)

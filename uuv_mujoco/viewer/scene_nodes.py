@@ -24,6 +24,8 @@ PATH_RGB = (40, 200, 80)
 RAW_RGB = (120, 160, 120)
 TREE_RGB = (110, 140, 200)
 LOS_RGB = (255, 60, 200)
+CURRENT_RGB = (60, 170, 255)
+ARROW_SCALE = 10.0  # s of flow per arrow length: 0.3 m/s draws 3 m
 _UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -49,6 +51,10 @@ class MissionScene:
         )
         self.tree: viser.LineSegmentsHandle | None = None
         self.show_tree = False
+        self.current = scene.add_line_segments(
+            "/current", np.zeros((1, 2, 3), np.float32), CURRENT_RGB, thickness=1.5,
+            thickness_units="screen", visible=False,
+        )  # fmt: skip
 
     def _add_static(self) -> None:
         s, sc = self.scene, self.scenario
@@ -155,6 +161,14 @@ class MissionScene:
         tgt = frames.ned_to_mj(np.asarray(target_ned, dtype=float))
         self.los.points = np.array([[hull_pos, tgt]], dtype=np.float32)
         self.los.visible = True
+
+    def set_current(self, points_ned: np.ndarray, vectors_ned: np.ndarray) -> None:
+        """Arrows of the water velocity on a grid about the vehicle (hidden in still water)."""
+        if not np.any(vectors_ned):
+            self.current.visible = False
+            return
+        self.current.points = geometry.arrow_segments(points_ned, vectors_ned, ARROW_SCALE)
+        self.current.visible = True
 
     def clear_trail(self) -> None:
         for h in self._trail_nodes:
