@@ -19,7 +19,7 @@ RUN_MARKER = ".uuv-sim-run"
 RUN_FILES = frozenset({
     RUN_MARKER, "trajectory.csv", "trajectory.npz", "plan.json", "metrics.json", "events.json",
     "scene.xml", "scenario.toml", "table.md", "MUJOCO_LOG.TXT", "runs.csv", "runs.parquet",
-    "summary.md", "trials.csv", "best_params.json", "campaign.toml",
+    "summary.md", "trials.csv", "best_params.json", "best_params.toml", "campaign.toml",
 })  # fmt: skip
 RUN_DIRS = frozenset({"plots", "assets", "runs", "results"})
 RUN_PATTERNS = ("trajectory_*.csv", "*.png", ".*.tmp")
@@ -60,6 +60,15 @@ def prepare_out_dir(out: Path, force: bool) -> Path:
     return out
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()
+
+
 def write_atomic(path: Path, data: bytes | str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     raw = data.encode() if isinstance(data, str) else data
@@ -67,6 +76,7 @@ def write_atomic(path: Path, data: bytes | str) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; outputs are ordinary files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
