@@ -10,6 +10,8 @@ Scripted runs::
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -39,6 +41,15 @@ def plugin_library() -> Path:
     return path()
 
 
+def _headless_gl() -> None:
+    # MuJoCo picks its OpenGL backend at its first import. Without a display the default
+    # (glfw) cannot render, so offscreen EGL is the default there; MUJOCO_GL still wins.
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+
+
 def _register_plugin() -> None:
     # `import uuv_mujoco` registers the plugin (an installed package also does at
     # `import mujoco`). Without a built library the pure-Python parts still import; building
@@ -49,6 +60,7 @@ def _register_plugin() -> None:
         load()
 
 
+_headless_gl()
 _register_plugin()
 
 

@@ -112,4 +112,9 @@ def full_bench(quick: bool = False) -> dict[str, object]:
     from .sweep_bench import sweep_bench
 
     figures.update(sweep_bench(runs=16, rounds=1 if quick else 2))
+    try:
+        from ..envs.bench import env_bench
+    except ModuleNotFoundError:  # gymnasium is an extra
+        return figures
+    figures.update(env_bench(steps=500 if quick else 2000, rounds=3 if quick else 5))
     return figures
