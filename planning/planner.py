@@ -4,13 +4,54 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
+from planning.nn import GridIndex
 from planning.problem import PlanningProblem, PlanResult, PlanStats, PlanStatus, Tree
+from planning.sampling import Sampler
 
 FloatArray = NDArray[np.float64]
+
+
+class SampleStream:
+    """Planner samples, each with its nearest tree node.
+
+    Samples are drawn `batch` at a time so that their nearest nodes come from one vectorised
+    query (nn.plan_nearest); nodes added since are then checked one by one. A sample drawn for
+    an informed ellipsoid that has shrunk since, and no longer holds it, is skipped: that
+    keeps the samples uniform in the current one, and the skip is no planner iteration.
+    """
+
+    def __init__(
+        self,
+        sampler: Sampler,
+        nn: GridIndex,
+        batch: int = 32,
+        best_path: Callable[[], FloatArray | None] | None = None,
+    ) -> None:
+        self.sampler, self.nn, self.size = sampler, nn, batch
+        self.best_path = best_path  # for path-biased samples: read once per batch
+        self._rows: list[list[float]] = []
+        self._heur: list[float] = []
+        self._b = 0
+        self._focused = False
+
+    def next(self, c_best: float = math.inf) -> tuple[float, float, float, int]:
+        while True:
+            b = self._b
+            if b == len(self._rows):
+                path = self.best_path() if self.best_path is not None else None
+                X, self._heur = self.sampler.batch(self.size, c_best, path)
+                self._focused = self.sampler.focused(c_best)
+                self.nn.plan_nearest(X)
+                self._rows, b = X.tolist(), 0
+            self._b = b + 1
+            if self._heur[b] <= c_best or not self._focused:
+                x, y, z = self._rows[b]
+                return x, y, z, self.nn.nearest_planned(b, x, y, z)
 
 
 class Planner:
@@ -53,25 +94,38 @@ class Planner:
 
     @staticmethod
     def steer(
-        x_near: FloatArray, x_rand: FloatArray, step: float, tan_pitch: float
-    ) -> FloatArray | None:
-        """Step from x_near toward x_rand by at most `step`, tilted onto the pitch cone.
+        xn: float,
+        yn: float,
+        zn: float,
+        xr: float,
+        yr: float,
+        zr: float,
+        step: float,
+        tan_pitch: float,
+        tilt: bool = True,
+    ) -> tuple[float, float, float] | None:
+        """Step from x_near toward x_rand by at most `step`; None if there is no flyable step.
 
-        Leaning a too-steep direction down to the pitch limit (keeping its heading) spends the
-        sample on a flyable edge instead of wasting it; a purely vertical one is dropped.
+        tilt: lean a too-steep direction onto the pitch cone (keeping its heading), spending
+        the sample on a flyable edge instead of wasting it; else drop it. Plain floats: this
+        runs once per iteration, where numpy's per-call cost on 3-vectors would dominate. Both
+        ends in the box keep the new point in it (the box is convex; tilting shrinks dz).
         """
-        dx, dy, dz = (float(v) for v in (x_rand - x_near))
+        dx, dy, dz = xr - xn, yr - yn, zr - zn
         h = math.hypot(dx, dy)
         lim = tan_pitch * h * (1 - 1e-9)
-        if abs(dz) > lim:
-            if h < 1e-9:
+        steep = abs(dz) > lim
+        if steep:
+            if not tilt or h < 1e-9:
                 return None
             dz = math.copysign(lim, dz)
         d = math.sqrt(h * h + dz * dz)
         if d < 1e-9:
             return None
+        if d <= step and not steep:
+            return xr, yr, zr  # the sample itself, bit-exact (the goal stays the goal)
         s = min(1.0, step / d)
-        return np.array([x_near[0] + s * dx, x_near[1] + s * dy, x_near[2] + s * dz])
+        return xn + s * dx, yn + s * dy, zn + s * dz
 
     @staticmethod
     def extract_path(nodes: FloatArray, parents: NDArray[np.int64], leaf: int) -> FloatArray:
@@ -82,6 +136,12 @@ class Planner:
             i = int(parents[i])
         return nodes[idx[::-1]].copy()
 
+    @staticmethod
+    def counters(problem: PlanningProblem) -> tuple[int, int]:
+        """The checker's (fcl queries, validity calls) so far, to report a solve's share."""
+        c = problem.checker
+        return c.checks, c.state_calls + c.motion_calls
+
     def finish(
         self,
         problem: PlanningProblem,
@@ -91,11 +151,13 @@ class Planner:
         goal_idx: int,
         stats: PlanStats,
         t0: float,
-        checks0: int,
+        counts0: tuple[int, int],
         costs: FloatArray | None = None,
     ) -> PlanResult:
         stats.solve_time = time.perf_counter() - t0
-        stats.validity_checks = problem.checker.checks - checks0
+        checks, calls = self.counters(problem)
+        stats.validity_checks = checks - counts0[0]
+        stats.validity_calls = calls - counts0[1]
         stats.tree_size = n
         tree = Tree(
             nodes[:n].copy(), parents[:n].copy(), None if costs is None else costs[:n].copy()

@@ -39,7 +39,8 @@ class Tree:
 @dataclass
 class PlanStats:
     iterations: int = 0
-    validity_checks: int = 0
+    validity_checks: int = 0  # fcl queries (state spheres and motion capsules)
+    validity_calls: int = 0  # state-validity plus motion-validity calls, however cheap
     time_to_first_solution: float | None = None  # seconds, None if never solved
     iterations_to_first_solution: int | None = None
     solve_time: float = 0.0
@@ -103,6 +104,10 @@ class PlanningProblem:
         self.checker = ValidityChecker(
             world, self.bounds_min, self.bounds_max, self.inflated_radius, self.pitch_limit
         )
+
+    def __reduce__(self) -> tuple:
+        args = (self.world, self.start, self.goal, self.bounds_min, self.bounds_max)
+        return (type(self), (*args, self.vehicle_radius, self.clearance, self.pitch_limit))
 
     @property
     def inflated_radius(self) -> float:

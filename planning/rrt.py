@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
-from planning.nn import NearestNeighbors
-from planning.planner import Planner
+from planning.nn import GridIndex
+from planning.planner import Planner, SampleStream
 from planning.problem import PlanningProblem, PlanResult, PlanStats
 from planning.sampling import Sampler
 
@@ -21,43 +22,55 @@ class RRT(Planner):
         rng = rng if rng is not None else np.random.default_rng(0)
         t0 = time.perf_counter()
         checker = problem.checker
-        checks0 = checker.checks
+        counts0 = self.counters(problem)
         bad = problem.check_endpoints()
         if bad is not None:
             return bad
         step = self.resolve_range(problem)
         t_end, it_end = self.deadline()
-        start, goal = problem.start, problem.goal
-        sampler = Sampler(rng, problem.bounds_min, problem.bounds_max)
-        nn = NearestNeighbors()
-        parents = np.full(nn.points.shape[0], -1, dtype=np.int64)
-        nn.add(start)
+        gx, gy, gz = (float(v) for v in problem.goal)
+        tan_pitch = checker.tan_pitch
+        free = checker.segment_free
+        lo, hi = problem.bounds_min, problem.bounds_max
+        sampler = Sampler(rng, lo, hi, problem.start, problem.goal, self.goal_bias)
+        nn = GridIndex(lo, hi, knn=False)
+        stream = SampleStream(sampler, nn)
+        px, py, pz = nn.px, nn.py, nn.pz
+        parents: list[int] = [-1]
+        nn.add(*(float(v) for v in problem.start))
         stats = PlanStats()
         goal_idx = -1
         it = 0
         while it < it_end and time.perf_counter() < t_end:
             it += 1
-            x_rand = goal if sampler.coin() < self.goal_bias else sampler.uniform()
-            i_near = nn.nearest(x_rand)
-            x_near = nn.points[i_near]
-            x_new = self.steer(x_near, x_rand, step, checker.tan_pitch)
-            if x_new is None or not checker.motion_from_valid(x_near, x_new):
+            xr, yr, zr, i_near = stream.next()
+            xn, yn, zn = px[i_near], py[i_near], pz[i_near]
+            new = self.steer(xn, yn, zn, xr, yr, zr, step, tan_pitch)
+            if new is None:
                 continue
-            i_new = nn.add(x_new)
-            if i_new >= len(parents):
-                parents = np.concatenate([parents, np.full(len(parents), -1, dtype=np.int64)])
-            parents[i_new] = i_near
-            d_goal = float(np.linalg.norm(goal - x_new))
+            x, y, z = new
+            # The box is convex, so only pitch (exactly as the checker tests it) and the
+            # capsule are left.
+            if abs(z - zn) > tan_pitch * math.hypot(x - xn, y - yn) or not free(
+                xn, yn, zn, x, y, z
+            ):
+                continue
+            i_new = nn.add(x, y, z)
+            parents.append(i_near)
+            d_goal = math.dist((x, y, z), (gx, gy, gz))
             if d_goal < 1e-9:
                 goal_idx = i_new
-            elif d_goal <= step and checker.motion_from_valid(x_new, goal):
-                goal_idx = nn.add(goal)
-                if goal_idx >= len(parents):
-                    parents = np.concatenate([parents, np.full(len(parents), -1, dtype=np.int64)])
-                parents[goal_idx] = i_new
+            elif (
+                d_goal <= step
+                and abs(gz - z) <= tan_pitch * math.hypot(gx - x, gy - y)
+                and free(x, y, z, gx, gy, gz)
+            ):
+                goal_idx = nn.add(gx, gy, gz)
+                parents.append(i_new)
             if goal_idx >= 0:
                 stats.time_to_first_solution = time.perf_counter() - t0
                 stats.iterations_to_first_solution = it
                 break
         stats.iterations = it
-        return self.finish(problem, nn.points, parents, nn.n, goal_idx, stats, t0, checks0)
+        par = np.array(parents, dtype=np.int64)
+        return self.finish(problem, nn.P, par, nn.n, goal_idx, stats, t0, counts0)

@@ -1,9 +1,20 @@
 """RRT* (Karaman & Frazzoli) with k-nearest rewiring and informed sampling (Gammell et al.).
 
-k = ceil(k_rrt log n) with OMPL's constant k_rrt = rewire_factor * (e + e / d): the classic
-smaller k gave paths about 2 % longer on the benchmark. Collision checks are delayed until a
-candidate could improve a cost (OMPL's delayCC), and a motion found invalid while choosing the
-parent is not checked again when rewiring (segments are symmetric).
+k = ceil(k_rrt log n) with OMPL 2's constant k_rrt = rewire_factor * 2^(d+1) e (1 + 1/d), at
+rewire_factor 0.3 (OMPL's default is 1.1): large neighbourhoods are what make RRT* paths
+short per iteration (e (1 + 1/d), OMPL's constant before 1.5, gave paths ~1 % longer on the
+benchmark), and two additions let a smaller k do as well: after choosing a parent, its
+ancestors are tried as the parent (Quick-RRT*, Jeong et al. 2019), and once solved a share of
+the samples is drawn near the best path (as RRT*-Smart's beacons, Nasir et al. 2013).
+Collision checks are delayed until a candidate could improve a cost (OMPL's delayCC): parents
+are tried cheapest first and only until one is valid, a rewire is checked only if it lowers
+a cost, and a motion found invalid while choosing the parent is not checked again when
+rewiring. Every edge in the tree passed the checker's exact pitch test and swept-capsule
+query when it was made.
+
+The loop is written for CPython: scalars stay Python floats (a numpy call on a 3-vector costs
+~1 us), samples and their nearest nodes come in batches, and the k neighbours are handled
+with a few vectorised numpy calls.
 """
 
 from __future__ import annotations
@@ -13,10 +24,13 @@ import time
 
 import numpy as np
 
-from planning.nn import NearestNeighbors
-from planning.planner import Planner
+from planning.nn import GridIndex
+from planning.planner import Planner, SampleStream
 from planning.problem import PlanningProblem, PlanResult, PlanStats
 from planning.sampling import Sampler
+
+BATCH = 64  # samples drawn ahead
+K_RRT_3D = 2**4 * math.e * (1 + 1 / 3)  # OMPL 2's k-nearest constant for d = 3, before the factor
 
 
 class RRTStar(Planner):
@@ -28,51 +42,83 @@ class RRTStar(Planner):
         goal_bias: float = 0.05,
         max_time: float | None = 2.0,
         max_iterations: int | None = None,
-        rewire_factor: float = 1.1,
+        rewire_factor: float = 0.3,
         informed: bool = True,
-        depth_weight: float | None = None,
+        depth_weight: float | None = 1.0,
+        tilt: bool = False,
+        ancestors: int = 2,
+        path_bias: float = 0.2,
+        path_sigma: float | None = None,
     ) -> None:
         super().__init__(range, goal_bias, max_time, max_iterations)
+        if rewire_factor <= 0:
+            raise ValueError("rewire_factor must be > 0")
         self.rewire_factor = float(rewire_factor)
         self.informed = informed
-        # Neighbour metric stretches depth by this factor (None: 1 / tan(pitch_limit)), so the
-        # k nearest are mostly shallow, i.e. flyable, connections.
+        # The neighbour metric may stretch depth by this factor (None: 1 / tan(pitch_limit)),
+        # so that the nearest and the k nearest are mostly shallow, flyable connections. With
+        # k this large it buys no shorter paths on the benchmark, so the default is Euclidean.
         self.depth_weight = depth_weight
+        # Lean too-steep steps onto the pitch cone instead of dropping them, as RRT does. Off
+        # by default: on the benchmark it adds ~60 % more (costly) nodes for no shorter path.
+        self.tilt = tilt
+        # After choosing a parent, try up to this many of its ancestors as the parent instead
+        # (Quick-RRT*, Jeong et al. 2019): by the triangle inequality a valid edge to one is
+        # shorter, and paths tighten around obstacles many iterations sooner.
+        self.ancestors = int(ancestors)
+        # Once solved, draw this share of the informed samples near the best path, with this
+        # spread (m; None: half the inflated vehicle radius, the scale of the corrections a
+        # taut path still needs): its vertices then settle on the obstacles' tangent points
+        # far sooner than with uniform samples alone (raw length -0.15 m at 16k iterations).
+        if not 0 <= path_bias < 1:
+            raise ValueError("path_bias must be in [0, 1)")
+        self.path_bias, self.path_sigma = float(path_bias), path_sigma
 
     def solve(self, problem: PlanningProblem, rng: np.random.Generator | None = None) -> PlanResult:
         rng = rng if rng is not None else np.random.default_rng(0)
         t0 = time.perf_counter()
         checker = problem.checker
-        checks0 = checker.checks
+        counts0 = self.counters(problem)
         bad = problem.check_endpoints()
         if bad is not None:
             return bad
         step = self.resolve_range(problem)
         t_end, it_end = self.deadline()
-        start, goal = problem.start, problem.goal
+        gx, gy, gz = (float(v) for v in problem.goal)
         tan_pitch = checker.tan_pitch
-        collides = checker.capsule_collides
-        motion_ok = checker.motion_from_valid
-        k_rrt = self.rewire_factor * (math.e + math.e / 3.0)
-        sampler = Sampler(rng, problem.bounds_min, problem.bounds_max)
+        free = checker.segment_free
+        k_rrt = self.rewire_factor * K_RRT_3D
+        lo, hi = problem.bounds_min, problem.bounds_max
+        sigma = self.path_sigma
+        if sigma is None:
+            sigma = max(0.5 * problem.inflated_radius, 1e-3 * float(np.linalg.norm(hi - lo)))
+        sampler = Sampler(
+            rng, lo, hi, problem.start, problem.goal, self.goal_bias, self.informed,
+            self.path_bias, sigma,
+        )  # fmt: skip
         lam = self.depth_weight if self.depth_weight is not None else 1.0 / tan_pitch
-        nn = NearestNeighbors(weights=np.array([1.0, 1.0, max(lam, 1.0)]))
-        cap = len(nn.points)
-        parents = np.full(cap, -1, dtype=np.int64)
-        costs = np.zeros(cap)
+        wz = max(lam, 1.0)
+        nn = GridIndex(lo, hi, (1.0, 1.0, wz))
+        px, py, pz = nn.px, nn.py, nn.pz
+        # Squared scaled offsets @ M -> (squared length, tan^2 h^2 - dz^2): two numpy calls give
+        # every neighbour's edge length and whether it is flyable (>= 0); the margin keeps the
+        # vectorised test no looser than the checker's.
+        t2 = (tan_pitch * (1 - 1e-9)) ** 2
+        M = np.array([[1.0, t2], [1.0, t2], [1 / wz**2, -1 / wz**2]])
+        parents = np.full(len(nn.P), -1, dtype=np.int64)
+        costs = np.zeros(len(nn.P))
         children: list[list[int]] = [[]]
-        nn.add(start)
+        nn.add(*(float(v) for v in problem.start))
         stats = PlanStats()
         goal_idx = -1
         best = math.inf
         it = 0
-        steer = self.steer
-        goal_bias = self.goal_bias
-        informed = self.informed
+        steer, tilt, hypot, informed = self.steer, self.tilt, math.hypot, self.informed
+        ancestors = self.ancestors
 
-        def add_node(x: np.ndarray, parent: int, cost: float) -> int:
+        def add_node(x: float, y: float, z: float, parent: int, cost: float) -> int:
             nonlocal parents, costs
-            i = nn.add(x)
+            i = nn.add(x, y, z)
             if i >= len(parents):
                 parents = np.concatenate([parents, np.full(len(parents), -1, dtype=np.int64)])
                 costs = np.concatenate([costs, np.zeros(len(costs))])
@@ -86,8 +132,11 @@ class RRTStar(Planner):
             children[int(parents[i])].remove(i)
             children[new_parent].append(i)
             parents[i] = new_parent
-            delta = costs[i] - new_cost
+            if not children[i]:
+                costs[i] = new_cost
+                return
             # Every descendant's cost-to-come drops by the same amount.
+            delta = costs[i] - new_cost
             stack = [i]
             sub: list[int] = []
             while stack:
@@ -96,67 +145,90 @@ class RRTStar(Planner):
                 stack.extend(children[j])
             costs[sub] -= delta
 
+        def best_path() -> np.ndarray | None:
+            return None if goal_idx < 0 else self.extract_path(nn.P, parents, goal_idx)
+
+        stream = SampleStream(sampler, nn, BATCH, best_path)
         while it < it_end and time.perf_counter() < t_end:
             it += 1
-            if sampler.coin() < goal_bias:
-                x_rand = goal
-            elif informed and goal_idx >= 0:
-                x_rand = sampler.informed(start, goal, best)
-            else:
-                x_rand = sampler.uniform()
-            i_near = nn.nearest(x_rand)
-            x_near = nn.points[i_near]
-            x_new = steer(x_near, x_rand, step, tan_pitch)
-            if x_new is None or not motion_ok(x_near, x_new):
+            xr, yr, zr, i_near = stream.next(best if informed else math.inf)
+            xn, yn, zn = px[i_near], py[i_near], pz[i_near]
+            new = steer(xn, yn, zn, xr, yr, zr, step, tan_pitch, tilt)
+            if new is None:
+                continue
+            x, y, z = new
+            # The box is convex, so only pitch (exactly as the checker tests it) and the
+            # capsule are left.
+            if abs(z - zn) > tan_pitch * hypot(x - xn, y - yn) or not free(xn, yn, zn, x, y, z):
                 continue
             n = nn.n
-            k = min(n, math.ceil(k_rrt * math.log(n + 1)))
-            nbr, _ = nn.k_nearest(x_new, k)
-            nbr_pts = nn.points[nbr]
-            dist = np.sqrt(np.einsum("ij,ij->i", nbr_pts - x_new, nbr_pts - x_new))
-            fly = checker.flyable_many(x_new, nbr_pts)
-            via = costs[nbr] + dist
-            d_near = float(np.linalg.norm(x_new - x_near))
-            parent, c_new = i_near, float(costs[i_near]) + d_near
-            blocked: set[int] = set()
+            nbr, T = nn.knn(x, y, z, math.ceil(k_rrt * math.log(n + 1)))
+            A = (T * T) @ M
+            dist = np.sqrt(A[:, 0])
+            dist[A[:, 1] < 0.0] = math.inf  # too steep: never a parent or a rewire
+            c_nbr = costs.take(nbr)
+            via = c_nbr + dist
+            parent = i_near
+            c_new = float(costs[i_near]) + math.dist((xn, yn, zn), (x, y, z))
+            blocked: list[int] = []
             # Cheapest valid parent first; stop at the first that works (delayed checking).
-            for j in np.argsort(via, kind="stable"):
-                if via[j] >= c_new:
-                    break
+            j = int(via.argmin())
+            while via[j] < c_new:
                 i = int(nbr[j])
-                if i == i_near:
+                xi, yi, zi = px[i], py[i], pz[i]
+                if abs(z - zi) <= tan_pitch * hypot(x - xi, y - yi) and free(xi, yi, zi, x, y, z):
+                    parent, c_new = i, float(via[j])
                     break
-                if not fly[j]:
-                    continue
-                if collides(nbr_pts[j], x_new):
-                    blocked.add(i)
-                    continue
-                parent, c_new = i, float(via[j])
-                break
-            i_new = add_node(x_new, parent, c_new)
+                blocked.append(i)
+                via[j] = math.inf
+                j = int(via.argmin())
+            # Ancestor shortcut (Quick-RRT*): a valid edge to the parent's parent is shorter.
+            q = int(parents[parent])
+            for _ in range(ancestors):
+                if q < 0:
+                    break
+                xq, yq, zq = px[q], py[q], pz[q]
+                c_q = float(costs[q]) + math.dist((xq, yq, zq), (x, y, z))
+                if (
+                    c_q >= c_new
+                    or abs(z - zq) > tan_pitch * hypot(x - xq, y - yq)
+                    or not free(xq, yq, zq, x, y, z)
+                ):
+                    break
+                parent, c_new = q, c_q
+                q = int(parents[q])
+            i_new = add_node(x, y, z, parent, c_new)
             # Rewire neighbours through the new node when that is cheaper.
-            for j in np.flatnonzero(fly & (c_new + dist < costs[nbr])):
+            for j in (dist < c_nbr - c_new).nonzero()[0].tolist():
                 i = int(nbr[j])
                 if i == parent or i in blocked:
                     continue
                 c_i = c_new + float(dist[j])
                 if c_i >= costs[i]:  # an earlier rewire may already have improved it
                     continue
+                xi, yi, zi = px[i], py[i], pz[i]
+                if abs(zi - z) > tan_pitch * hypot(xi - x, yi - y):
+                    continue
                 # The edge to i_near was checked on the way in (segments are symmetric).
-                if i != i_near and collides(x_new, nbr_pts[j]):
+                if i != i_near and not free(x, y, z, xi, yi, zi):
                     continue
                 reparent(i, i_new, c_i)
             # The goal joins the tree as a node, so later rewiring keeps improving it.
             if goal_idx < 0:
-                d_goal = float(np.linalg.norm(goal - x_new))
+                d_goal = math.dist((x, y, z), (gx, gy, gz))
                 if d_goal < 1e-9:
                     goal_idx = i_new
-                elif d_goal <= step and motion_ok(x_new, goal):
-                    goal_idx = add_node(goal.copy(), i_new, c_new + d_goal)
+                elif (
+                    d_goal <= step
+                    and abs(gz - z) <= tan_pitch * hypot(gx - x, gy - y)
+                    and free(x, y, z, gx, gy, gz)
+                ):
+                    goal_idx = add_node(gx, gy, gz, i_new, c_new + d_goal)
                 if goal_idx >= 0:
                     stats.time_to_first_solution = time.perf_counter() - t0
                     stats.iterations_to_first_solution = it
+                    sampler.goal_bias = 0.0  # the goal is in the tree: sample elsewhere (as OMPL)
             if goal_idx >= 0:
                 best = float(costs[goal_idx])
         stats.iterations = it
-        return self.finish(problem, nn.points, parents, nn.n, goal_idx, stats, t0, checks0, costs)
+        return self.finish(problem, nn.P, parents, nn.n, goal_idx, stats, t0, counts0, costs)

@@ -20,17 +20,6 @@ from planning.world import World, winding_numbers
 FloatArray = NDArray[np.float64]
 
 
-def _stop_at_first(
-    o1: fcl.CollisionObject, o2: fcl.CollisionObject, cdata: fcl.CollisionData
-) -> bool:
-    # The default fcl callback keeps going after a hit when contacts are off; we only need yes/no.
-    if cdata.done:
-        return True
-    fcl.collide(o1, o2, cdata.request, cdata.result)
-    cdata.done = cdata.result.is_collision
-    return cdata.done
-
-
 def segment_quaternion(ux: float, uy: float, uz: float) -> tuple[float, float, float, float]:
     """Quaternion (w, x, y, z) turning the local z axis onto the unit vector u."""
     w = 1.0 + uz
@@ -75,11 +64,28 @@ class ValidityChecker:
         self._sphere = fcl.CollisionObject(fcl.Sphere(self.radius), fcl.Transform())
         self._cap_geom = fcl.Capsule(self.radius, 1.0)
         self._capsule = fcl.CollisionObject(self._cap_geom, fcl.Transform())
+        self._t = np.zeros(3)  # translation buffer: fcl copies it, so one array serves all
+        self._hit: list = [False, None]  # [hit?, the obstacle hit last]
         self._manager = world.manager
         self._meshes = [
             (o.aabb_min - self.radius, o.aabb_max + self.radius, o) for o in world.closed_meshes
         ]
+        req, res, collide = self._req, fcl.CollisionResult(), fcl.collide
+        self._res = res
+
+        def stop_at_first(o1: fcl.CollisionObject, o2: fcl.CollisionObject, hit: list) -> bool:
+            # One reused result: only the returned contact count is read, and the manager
+            # stops at the first True, so nothing accumulates but the cleared contact list.
+            if collide(o1, o2, req, res):
+                hit[0], hit[1] = True, o1  # o1 is the manager's object: the obstacle
+                res.contacts.clear()
+                return True
+            return False
+
+        self._stop_at_first = stop_at_first
         self.checks = 0  # fcl queries made (state + motion)
+        self.state_calls = 0  # is_state_valid calls
+        self.motion_calls = 0  # motion checks asked for (motion_ok, motion_from_valid, capsules)
 
     # ---- primitives ----------------------------------------------------------------------
     def in_bounds(self, p: FloatArray) -> bool:
@@ -97,32 +103,55 @@ class ValidityChecker:
 
     def _collides(self, obj: fcl.CollisionObject) -> bool:
         self.checks += 1
-        cdata = fcl.CollisionData(request=self._req)
-        self._manager.collide(obj, cdata, _stop_at_first)
-        return bool(cdata.result.is_collision)
+        hit = self._hit
+        hit[0] = False
+        self._manager.collide(obj, hit, self._stop_at_first)
+        return hit[0]
 
     def sphere_collides(self, p: FloatArray) -> bool:
-        self._sphere.setTranslation(p)
+        t = self._t
+        t[0], t[1], t[2] = p[0], p[1], p[2]
+        self._sphere.setTranslation(t)
         return self._collides(self._sphere)
 
-    def _set_capsule(self, a: FloatArray, b: FloatArray) -> bool:
-        """Place the shared capsule on segment a->b; False if the segment is degenerate."""
-        dx, dy, dz = float(b[0] - a[0]), float(b[1] - a[1]), float(b[2] - a[2])
+    def segment_free(
+        self, ax: float, ay: float, az: float, bx: float, by: float, bz: float
+    ) -> bool:
+        """Is the sphere swept from a to b clear of every surface (and solid primitive)?
+
+        The shared capsule is placed with plain floats and in-place setters (no numpy call or
+        fcl Transform per query), and stays placed for explain_invalid_motion.
+        """
+        self.motion_calls += 1
+        dx, dy, dz = bx - ax, by - ay, bz - az
         L = math.sqrt(dx * dx + dy * dy + dz * dz)
         if L < 1e-12:
+            return not self.sphere_collides((ax, ay, az))
+        geom = self._cap_geom
+        geom.lz = L
+        geom.computeLocalAABB()
+        cap = self._capsule
+        cap.setQuatRotation(segment_quaternion(dx / L, dy / L, dz / L))
+        t = self._t
+        t[0], t[1], t[2] = ax + 0.5 * dx, ay + 0.5 * dy, az + 0.5 * dz
+        cap.setTranslation(t)  # last: fcl recomputes the object's AABB on each set
+        self.checks += 1
+        hit = self._hit
+        # Motions tried one after another from one point are mostly blocked by the same
+        # obstacle (three times in four on the benchmark): one narrow-phase test against it
+        # is cheaper than a broad-phase query. Exact either way: it is the same fcl test.
+        if hit[1] is not None and fcl.collide(cap, hit[1], self._req, self._res):
+            self._res.contacts.clear()
             return False
-        self._cap_geom.lz = L
-        self._cap_geom.computeLocalAABB()
-        q = segment_quaternion(dx / L, dy / L, dz / L)
-        mid = (float(a[0]) + dx / 2, float(a[1]) + dy / 2, float(a[2]) + dz / 2)
-        self._capsule.setTransform(fcl.Transform(q, mid))
-        return True
+        hit[0] = False
+        self._manager.collide(cap, hit, self._stop_at_first)
+        return not hit[0]
 
     def capsule_collides(self, a: FloatArray, b: FloatArray) -> bool:
         """Does the sphere swept from a to b touch any obstacle surface (or solid primitive)?"""
-        if not self._set_capsule(a, b):
-            return self.sphere_collides(a)
-        return self._collides(self._capsule)
+        return not self.segment_free(
+            float(a[0]), float(a[1]), float(a[2]), float(b[0]), float(b[1]), float(b[2])
+        )
 
     def inside_mesh(self, p: FloatArray) -> bool:
         """Is the centre inside a closed mesh (where fcl, testing surfaces only, sees nothing)?"""
@@ -135,17 +164,38 @@ class ValidityChecker:
 
     # ---- public checks -------------------------------------------------------------------
     def is_state_valid(self, p: ArrayLike) -> bool:
+        self.state_calls += 1
         q = np.asarray(p, dtype=float)
         # A sphere clear of every surface is either wholly outside or wholly inside a mesh.
         return self.in_bounds(q) and not self.sphere_collides(q) and not self.inside_mesh(q)
 
-    def motion_from_valid(self, a: FloatArray, b: FloatArray) -> bool:
-        """Motion check when a is already known valid: pitch, bounds of b, one capsule.
+    def motion_ok(self, ax: float, ay: float, az: float, bx: float, by: float, bz: float) -> bool:
+        """Pitch, both ends in bounds, one capsule: exact when either end is a valid state.
 
-        The capsule is connected and contains a's sphere, so if it touches no surface and a is
-        outside every mesh, all of it is outside: no interior test is needed for b.
+        The capsule is connected and contains both end spheres, so if it touches no surface
+        and one end is outside every mesh, all of it is: no interior test is needed. OMPL's
+        motion validators assume the first state valid; RRTConnect's goal tree passes the
+        known-valid one second, which this covers too.
         """
-        return self.flyable(a, b) and self.in_bounds(b) and not self.capsule_collides(a, b)
+        lo, hi = self._lo, self._hi
+        if (
+            abs(bz - az) <= self.tan_pitch * math.hypot(bx - ax, by - ay)
+            and lo[0] <= ax <= hi[0]
+            and lo[1] <= ay <= hi[1]
+            and lo[2] <= az <= hi[2]
+            and lo[0] <= bx <= hi[0]
+            and lo[1] <= by <= hi[1]
+            and lo[2] <= bz <= hi[2]
+        ):
+            return self.segment_free(ax, ay, az, bx, by, bz)  # counts the call
+        self.motion_calls += 1
+        return False
+
+    def motion_from_valid(self, a: ArrayLike, b: ArrayLike) -> bool:
+        """Motion check when a (or b) is already known valid: pitch, bounds, one capsule."""
+        return self.motion_ok(
+            float(a[0]), float(a[1]), float(a[2]), float(b[0]), float(b[1]), float(b[2])
+        )
 
     def is_motion_valid(self, a: ArrayLike, b: ArrayLike) -> bool:
         qa, qb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -195,8 +245,9 @@ class ValidityChecker:
         if not self.flyable(qa, qb):
             ang = float(climb_angles(qa, qb)[0])
             return f"climb angle {ang:.3f} rad exceeds pitch limit {self.pitch_limit:.3f} rad"
-        if self._set_capsule(qa, qb):
-            for ob in self.world.obstacles:
+        ax, ay, az, bx, by, bz = (float(v) for v in (*qa, *qb))
+        if not self.segment_free(ax, ay, az, bx, by, bz) and math.dist(qa, qb) >= 1e-12:
+            for ob in self.world.obstacles:  # the capsule is still placed on a -> b
                 res = fcl.CollisionResult()
                 if fcl.collide(self._capsule, ob.obj, self._req, res) > 0 or res.is_collision:
                     return f"segment passes within {self.radius:.3f} m of {ob.label()}"

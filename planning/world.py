@@ -197,6 +197,11 @@ class World:
         ob.aabb_min, ob.aabb_max, ob.center = lo, hi, center
         return idx
 
+    def __reduce__(self) -> tuple:
+        # fcl objects do not pickle: rebuild from what each obstacle was made of (sent to
+        # worker processes, e.g. OMPL's, as plain arrays).
+        return (_rebuild_world, ([_obstacle_args(o) for o in self.obstacles],))
+
     # ---- queries --------------------------------------------------------------------------
     def setup(self) -> None:
         """Rebuild the broad phase after adding obstacles (called lazily by queries)."""
@@ -276,3 +281,21 @@ class World:
     def distance(self, point: ArrayLike) -> float:
         """Signed distance to the nearest obstacle: <= 0 inside or touching one."""
         return float(self.distances(np.asarray(point, dtype=float)[None])[0])
+
+
+def _obstacle_args(o: Obstacle) -> tuple:
+    k, q = o.kind, o.params
+    if k == "sphere":
+        return (k, o.center, q["radius"])
+    if k == "box":
+        return (k, o.center, (q["sx"], q["sy"], q["sz"]), o.rotation)
+    if k in ("cylinder", "capsule"):
+        return (k, o.center, q["radius"], q["length"], o.rotation)
+    return (k, o.vertices, o.faces)
+
+
+def _rebuild_world(specs: list[tuple]) -> World:
+    w = World()
+    for kind, *args in specs:
+        getattr(w, f"add_{kind}")(*args)
+    return w

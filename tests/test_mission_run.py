@@ -42,7 +42,7 @@ def test_paper_mission_succeeds(paper_result) -> None:
 # the controllers or the planner change on purpose; then regenerate it with
 #   uuv-sim run --out /tmp/p --force --quiet --no-plots && sha256sum /tmp/p/trajectory.csv
 # and say why in the commit.
-PAPER_TRAJECTORY_SHA256 = "357aa3da9f403d20520503763c6b8f27e25d5f76a5f34d23625ae269e9077d16"
+PAPER_TRAJECTORY_SHA256 = "b6d94d6ac2f1da95cc2d2c583247618059535f7e6610edfff5ac4aa82c7a71ec"
 
 
 def test_paper_trajectory_is_pinned(paper_result) -> None:

@@ -134,6 +134,17 @@ def test_edges_pass_independent_dense_check(make) -> None:
 
 
 @pytest.mark.parametrize("make", PLANNERS)
+def test_every_tree_edge_passes_the_exact_check(make) -> None:
+    """Not just the path: rewiring and ancestor shortcuts only ever make checked edges."""
+    p = bench()
+    res = make(max_time=None, max_iterations=1500).solve(p, rng=np.random.default_rng(1))
+    nodes, parents = res.tree.nodes, res.tree.parents
+    assert len(nodes) > 20  # RRT stops at its first solution
+    for i in range(1, len(nodes)):
+        assert p.checker.motion_from_valid(nodes[parents[i]], nodes[i]), i
+
+
+@pytest.mark.parametrize("make", PLANNERS)
 def test_same_seed_same_path(make) -> None:
     p = bench()
     a = make(max_time=None, max_iterations=500).solve(p, rng=np.random.default_rng(7))
@@ -167,7 +178,8 @@ def test_simplify_never_worsens(make) -> None:
         assert np.array_equal(s[0], p.start) and np.array_equal(s[-1], p.goal)
         seg = np.linalg.norm(np.diff(s, axis=0), axis=1)
         assert np.all(seg >= 3.0)
-        assert len(s) <= len(res.path)
+        # Extra vertices only where they buy length (wrapping a taut raw path round a rock).
+        assert len(s) <= len(res.path) or path_length(s) < res.cost - 1e-6
 
 
 def test_time_limit_is_respected() -> None:
@@ -205,3 +217,23 @@ def test_simplified_paths_stay_valid_when_pulled_tight(min_segment: float) -> No
         assert p.is_path_valid(s), seed
         dense_check(p, s)
         assert path_length(s) <= res.cost + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("start", "goal"), [((0.0, 0.0, 5.0), (0.0, 0.0, 5.0)), ((0.0, 0.0, 5.0), (50.0, 0.0, 5.0))]
+)
+def test_degenerate_informed_sets_end_instead_of_hanging(start, goal) -> None:
+    # Start = goal, or a free straight line (c_best = c_min): the informed ellipsoid is a
+    # point or a segment. In a subprocess, so a regression fails rather than hangs.
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from planning import World, PlanningProblem, RRTStar, PlanStatus\n"
+        "w = World(); w.add_sphere((30, 10, 5), 3.0)\n"
+        f"p = PlanningProblem(w, {start}, {goal}, (-10, -20, 0), (60, 20, 20), 1.0, 0.5, 0.35)\n"
+        "r = RRTStar(max_time=5.0, max_iterations=400).solve(p, rng=np.random.default_rng(0))\n"
+        "assert r.status is PlanStatus.EXACT_SOLUTION and r.stats.iterations == 400\n"
+    )
+    subprocess.run([sys.executable, "-W", "error", "-c", code], check=True, timeout=60)

@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uuv_mujoco import frames
-from uuv_mujoco.vehicle import callbacks
 from uuv_mujoco.vehicle.hydrodynamics import (
     added_mass_coriolis,
     damping,

@@ -112,7 +112,8 @@ class Flight:
         self.log.n = 0
         self.events: list[MissionEvent] = []
         self.reached = 0
-        self._miss = math.inf  # closest approach to the active waypoint so far
+        self._miss2 = math.inf  # closest approach to the active waypoint so far, squared
+        self._wps = [tuple(map(float, w)) for w in self.waypoints]
         self.finished = False
         self.outcome: str | None = None
         self._contact_pairs: set[tuple[int, int]] = set()
@@ -127,8 +128,10 @@ class Flight:
         if not (lo[0] <= s.x <= hi[0] and lo[1] <= s.y <= hi[1] and lo[2] <= s.z <= hi[2]):
             return self._left_workspace(s.t, (s.x, s.y, s.z))
         if self.reached < len(self.waypoints):
-            wx, wy, wz = self.waypoints[self.reached]
-            self._miss = min(self._miss, math.dist((s.x, s.y, s.z), (wx, wy, wz)))
+            wx, wy, wz = self._wps[self.reached]
+            d2 = (s.x - wx) * (s.x - wx) + (s.y - wy) * (s.y - wy) + (s.z - wz) * (s.z - wz)
+            if d2 < self._miss2:
+                self._miss2 = d2
         cmd = self.guidance.update((s.x, s.y, s.z))
         if cmd.waypoint_index > self.reached or cmd.done:
             self._passed(s, len(self.waypoints) if cmd.done else cmd.waypoint_index)
@@ -163,11 +166,11 @@ class Flight:
         """Waypoints reached..new_index-1 were switched past at this step."""
         here = (s.x, s.y, s.z)
         for i in range(self.reached, new_index):
-            miss = self._miss if i == self.reached else math.dist(here, self.waypoints[i])
+            miss = math.sqrt(self._miss2) if i == self.reached else math.dist(here, self._wps[i])
             self.events.append(MissionEvent(s.t, "waypoint", {"index": i, "miss_distance": miss}))
         self.reached = new_index
         if new_index < len(self.waypoints):
-            self._miss = math.dist(here, self.waypoints[new_index])
+            self._miss2 = math.dist(here, self._wps[new_index]) ** 2
 
     def _left_workspace(self, t: float, p: tuple[float, float, float]) -> bool:
         ws = self.scenario.workspace

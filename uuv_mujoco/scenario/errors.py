@@ -102,6 +102,8 @@ def _format_error(err: Mapping[str, Any]) -> str:
         got = ctx.get("actual_length")
         return f"must have {'at least' if kind == 'too_short' else 'at most'} {n} items, got {got}"
     if kind == "string_pattern_mismatch":
+        if "ompl" in str(ctx.get("pattern", "")):
+            return f"must be 'rrt', 'rrt_star' or 'ompl:<Name>' (e.g. 'ompl:BITstar'), got {_short(value)}"  # noqa: E501
         return f"must be printable characters (no control characters), got {_short(value)}"
     if kind == "string_too_long":
         return f"must be at most {ctx.get('max_length')} characters long"

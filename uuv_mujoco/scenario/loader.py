@@ -114,6 +114,7 @@ def _resolve(
         )
 
     pl = f.planner
+    _check_planner(pl.algorithm)
     planner = st.PlannerSettings(
         algorithm=pl.algorithm,
         time_budget_s=float(pl.time_budget_s),
@@ -159,6 +160,17 @@ def _resolve(
     for w in found_warnings:
         warnings.warn(f"{label}: {w}", ScenarioWarning, stacklevel=4)
     return scenario
+
+
+def _check_planner(algorithm: str) -> None:
+    if not algorithm.startswith("ompl:"):
+        return
+    from planning.ompl_backend import check_name
+
+    try:
+        check_name(algorithm.removeprefix("ompl:"))
+    except (ImportError, ValueError) as exc:  # OMPL missing (names the extra), or no such planner
+        raise FieldError("planner.algorithm", one_line(str(exc))) from None
 
 
 def _guidance(f: ScenarioFile) -> st.GuidanceSettings:

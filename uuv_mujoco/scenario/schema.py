@@ -170,7 +170,11 @@ class RandomFieldFile(_Model):
 
 
 class PlannerFile(_Model):
-    algorithm: Literal["rrt", "rrt_star"] = "rrt_star"
+    # "rrt" | "rrt_star" (ours), or "ompl:<Name>": any OMPL geometric planner through the
+    # same exact checks (the ompl extra), e.g. "ompl:BITstar".
+    algorithm: Annotated[str, Field(pattern=r"^(rrt|rrt_star|ompl:[A-Za-z][A-Za-z0-9_]*)$")] = (
+        "rrt_star"
+    )
     time_budget_s: Annotated[float, Field(allow_inf_nan=False, gt=0, le=3600)] = 1.0
     max_iterations: Annotated[int, Field(ge=1)] | None = None
     range: Length = 10.0

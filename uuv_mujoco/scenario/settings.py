@@ -17,7 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from control import FuzzyController, LOSGuidance, PDController, SurgeController
-from planning import RRT, PlanningProblem, RRTStar
+from planning import PlanningProblem
+from planning.resolve import SolvesProblems, resolve_planner
 
 from ..currents import ConstantCurrent, CurrentModel, GriddedCurrent, ProfileCurrent
 from ..vehicle.model import VehicleConfig
@@ -78,7 +79,7 @@ class Route:
 
 @dataclass(frozen=True)
 class PlannerSettings:
-    algorithm: Literal["rrt", "rrt_star"]
+    algorithm: str  # "rrt" | "rrt_star" | "ompl:<Name>"
     time_budget_s: float
     max_iterations: int | None
     range: float
@@ -89,9 +90,9 @@ class PlannerSettings:
     simplify: bool
     min_segment: float
 
-    def build(self) -> RRT | RRTStar:
-        cls = RRTStar if self.algorithm == "rrt_star" else RRT
-        return cls(
+    def build(self) -> SolvesProblems:
+        return resolve_planner(
+            self.algorithm,
             range=self.range,
             goal_bias=self.goal_bias,
             max_time=self.time_budget_s,

@@ -19,7 +19,7 @@ from .backends import PluginHydro, PythonHydro
 from .model import ACTUATORS, HULL_BODY, VehicleConfig, build_vehicle
 
 # A generalized velocity beyond 1e4 (m/s or rad/s) is no physics this vehicle can do.
-MAX_SPEED2 = 1e8
+MAX_SPEED = 1e4
 
 
 class SimulationDivergedError(RuntimeError):
@@ -106,7 +106,7 @@ class Simulator:
                 ranges,  # type: ignore[arg-type]
             )
         self.hydro.set_current(self.current_ned)
-        self._warnings = [self.data.warning[int(w)] for w in _WATCHED_WARNINGS]
+        self._warning_numbers = memoryview(self.data.warning.number)
         self._ids = tuple(self.actuator_ids)
         self.reset()
 
@@ -151,7 +151,8 @@ class Simulator:
         self.hydro.after_reset()
         self.hydro.set_external((0.0, 0.0, 0.0))
         self.hydro.forward()
-        self._warning_counts = [w.number for w in self._warnings]
+        self._warning_counts = [int(self._warning_numbers[int(w)]) for w in _WATCHED_WARNINGS]
+        self._warning_total = sum(self._warning_numbers)
 
     # -- stepping ----------------------------------------------------------------------
     def set_external_force(self, force_body: Sequence[float]) -> None:
@@ -186,14 +187,21 @@ class Simulator:
                 con = data.contact
                 seen.extend((t, int(con.geom1[i]), int(con.geom2[i])) for i in range(data.ncon))
         qpos, qvel = self._qpos, self._qvel
-        speed2 = sum(v * v for v in qvel)  # nv <= 6: cheaper than numpy here
-        if not math.isfinite(qpos[0] + qpos[1] + qpos[2]):
-            self._diverged("non-finite position")
-        if not speed2 < MAX_SPEED2:
-            self._diverged("velocity non-finite or beyond 1e4")
-        for i, w in enumerate(self._warnings):
-            if w.number != self._warning_counts[i]:
-                self._diverged(f"MuJoCo warning {_WATCHED_WARNINGS[i].name}")
+        # Builtins over memoryviews: a NaN or inf makes the sum non-finite.
+        if not math.isfinite(qpos[0] + qpos[1] + qpos[2] + sum(qvel)):
+            self._diverged("non-finite state")
+        if not (min(qvel) > -MAX_SPEED and max(qvel) < MAX_SPEED):
+            self._diverged(f"a velocity beyond {MAX_SPEED:g}")
+        if sum(self._warning_numbers) != self._warning_total:
+            self._check_warnings()
+
+    def _check_warnings(self) -> None:
+        """A MuJoCo warning was counted during the last step: diverged if it is a watched one."""
+        counts = [int(self._warning_numbers[int(w)]) for w in _WATCHED_WARNINGS]
+        for w, now, before in zip(_WATCHED_WARNINGS, counts, self._warning_counts, strict=True):
+            if now != before:
+                self._diverged(f"MuJoCo warning {w.name}")
+        self._warning_total = sum(self._warning_numbers)  # only unwatched ones changed
 
     def _diverged(self, why: str) -> None:
         raise SimulationDivergedError(

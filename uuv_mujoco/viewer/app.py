@@ -192,10 +192,10 @@ class ViewerApp:
                 self.ctrl_dd = gui.add_dropdown(
                     "Controller", ("FLC", "PD"), initial_value=sc.controller.type.upper()
                 )
-                self.planner_dd = gui.add_dropdown(
-                    "Planner", ("RRT", "RRT*"),
-                    initial_value="RRT*" if sc.planner.algorithm == "rrt_star" else "RRT",
-                )  # fmt: skip
+                planners = planner_choices(sc.planner.algorithm)
+                label = next(k for k, v in planners.items() if v == sc.planner.algorithm)
+                self._planners = planners
+                self.planner_dd = gui.add_dropdown("Planner", tuple(planners), initial_value=label)
                 self.seed_in = gui.add_number("Seed", int(sc.seed), min=0, step=1)
                 self.replan_btn = gui.add_button("Replan", icon=viser.Icon.ROUTE)
                 self.plan_md = gui.add_markdown("")
@@ -233,7 +233,7 @@ class ViewerApp:
         self.runner.request_replan(
             seed=int(self.seed_in.value),
             controller=self.ctrl_dd.value.lower(),
-            planner="rrt_star" if self.planner_dd.value == "RRT*" else "rrt",
+            planner=self._planners[self.planner_dd.value],
             goal=goal,
         )
 
@@ -346,7 +346,22 @@ class ViewerApp:
             self.charts.update(snap.log[: snap.rows])
 
 
-def current_sampler(scenario: Scenario):
+def planner_choices(current: str) -> dict[str, str]:
+    """The planner menu: label -> algorithm. OMPL's appear when the ompl extra is there."""
+    choices = {"RRT": "rrt", "RRT*": "rrt_star"}
+    try:
+        import ompl.geometric  # noqa: F401
+    except ImportError:
+        pass
+    else:
+        choices |= {"OMPL RRT*": "ompl:RRTstar", "OMPL Informed RRT*": "ompl:InformedRRTstar",
+                    "OMPL BIT*": "ompl:BITstar"}  # fmt: skip
+    if current not in choices.values():
+        choices[current] = current  # a scenario's own OMPL planner
+    return choices
+
+
+def current_sampler(scenario: Scenario) -> Sampler | None:
     """(t, points, current at the vehicle) -> NED water velocity at the points; None in still
     water. A spatially uniform current is the logged value everywhere; others are sampled."""
     model = scenario.current_model()

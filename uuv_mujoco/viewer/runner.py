@@ -73,7 +73,7 @@ def scenario_with(
     scenario: Scenario,
     seed: int | None = None,
     controller: Literal["flc", "pd"] | None = None,
-    planner: Literal["rrt", "rrt_star"] | None = None,
+    planner: str | None = None,  # "rrt" | "rrt_star" | "ompl:<Name>"
     goal: np.ndarray | None = None,
 ) -> Scenario:
     """A copy of ``scenario`` with the viewer's overrides (a moved goal keeps the route kind)."""
