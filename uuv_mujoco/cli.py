@@ -57,6 +57,9 @@ def _warnings(quiet: bool) -> None:
     if quiet:
         warnings.simplefilter("ignore")
         np.seterr(all="ignore")
+        from .scenario import convex
+
+        convex.set_progress(None)  # no decomposition progress lines either
         return
 
     def one_line(

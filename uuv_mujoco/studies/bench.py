@@ -69,8 +69,16 @@ def _long_mission_scaling(sc, plan, rounds: int = 2) -> dict[str, float]:
     back = plan.waypoints[::-1][1:]
     legs = [plan.waypoints] + [back if i % 2 == 0 else plan.waypoints[1:] for i in range(9)]
     long_plan = dataclasses.replace(plan, waypoints=np.vstack(legs))
+    # The U-turns at the route's ends swing out: a wider workspace keeps them in it.
+    grow = np.array([20.0, 20.0, 0.0])
+    ws = dataclasses.replace(
+        sc.workspace, bounds_min=sc.workspace.bounds_min - grow,
+        bounds_max=sc.workspace.bounds_max + grow,
+    )  # fmt: skip
     long_sc = dataclasses.replace(
-        sc, timing=dataclasses.replace(sc.timing, time_limit=11 * sc.timing.time_limit)
+        sc,
+        workspace=ws,
+        timing=dataclasses.replace(sc.timing, time_limit=11 * sc.timing.time_limit),
     )
     flights = {"short": Flight(sc, plan), "long": Flight(long_sc, long_plan)}
     rows: dict[str, int] = {}
@@ -97,6 +105,7 @@ def _long_mission_scaling(sc, plan, rounds: int = 2) -> dict[str, float]:
         "long_mission_wall_ratio": sim_ratio * rates["short"] / rates["long"],
         "long_mission_log_rows_ratio": rows["long"] / rows["short"],
         "long_mission_contacts": contacts,
+        "long_mission_ending": flights["long"].outcome,
     }
 
 
