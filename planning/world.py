@@ -257,8 +257,13 @@ class World:
             out[i] = max(fcl.distance(self._point, ob.obj, req, res), 0.0)
         if ob.closed:
             assert ob.vertices is not None and ob.faces is not None
-            inside = np.abs(winding_numbers(ob.vertices, ob.faces, P)) > 0.5
-            out[inside] *= -1
+            # Only a point in the mesh's bounding box can be inside it (the winding number
+            # costs a pass over every triangle per point).
+            lo, hi = ob.aabb_min, ob.aabb_max
+            box = np.flatnonzero(np.all(np.greater_equal(P, lo) & np.less_equal(P, hi), axis=1))
+            if len(box):
+                inside = np.abs(winding_numbers(ob.vertices, ob.faces, P[box])) > 0.5
+                out[box[inside]] *= -1
         return out
 
     def distances(self, points: ArrayLike) -> FloatArray:

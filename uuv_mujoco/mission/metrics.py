@@ -192,9 +192,10 @@ def _exact_gaps(world, pos: np.ndarray, radius: float, stride: int = 50) -> np.n
     """Signed distance minus ``radius`` at every row where it can matter; NaN elsewhere.
 
     The distance is evaluated every ``stride`` rows first. A signed distance is 1-Lipschitz,
-    so a row within path length L of a sample is at least (sample - L) away: only blocks
-    that could hold the minimum or a violation are then evaluated row by row. The minimum
-    and every violation are therefore exactly those of evaluating all rows.
+    so a row within path length L of a sample is at least (sample - L) away: blocks are then
+    evaluated row by row, lowest bound first, while their bound could still beat the least
+    value found or show a violation (< 0). The minimum and every violation are therefore
+    exactly those of evaluating all rows.
     """
     n = len(pos)
     gap = np.full(n, np.nan)
@@ -203,10 +204,13 @@ def _exact_gaps(world, pos: np.ndarray, radius: float, stride: int = 50) -> np.n
     step = np.linalg.norm(np.diff(pos, axis=0), axis=1) if n > 1 else np.zeros(0)
     s = np.concatenate([[0.0], np.cumsum(step)])
     ends = np.minimum(starts + stride, n) - 1
-    reach = s[ends] - s[starts]  # path length from a block's sample to its last row
-    floor = max(float(np.nanmin(gap[starts])), 0.0)  # could hold the minimum or a violation
-    for b in np.flatnonzero(gap[starts] - reach <= floor):
+    bound = gap[starts] - (s[ends] - s[starts])  # no row of a block is nearer than this
+    best = float(np.nanmin(gap[starts]))
+    for b in np.argsort(bound, kind="stable"):
+        if bound[b] > max(best, 0.0):
+            break  # this block and every later one can neither lower the minimum nor violate
         rows = np.arange(starts[b] + 1, ends[b] + 1)
         if len(rows):
             gap[rows] = world.distances(pos[rows]) - radius
+            best = min(best, float(np.min(gap[rows])))
     return gap

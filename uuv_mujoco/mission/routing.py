@@ -105,7 +105,10 @@ def plan_route(scenario: Scenario, seed: int | None = None) -> RoutePlan:
     path = res.path
     if p.simplify:
         min_seg = max(p.min_segment, sc.guidance.acceptance_radius)
-        simple = simplify_path(path, problem, min_segment=min_seg, rng=np.random.default_rng(seed))
+        simple = simplify_path(
+            path, problem, min_segment=min_seg, rng=np.random.default_rng(seed),
+            max_rounds=p.simplify_rounds,
+        )  # fmt: skip
         # Guard: fly the raw path rather than a simplified one that fails the exact check.
         if problem.is_path_valid(simple):
             path = simple

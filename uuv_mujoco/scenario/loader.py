@@ -126,6 +126,8 @@ def _resolve(
         pitch_limit=math.radians(pl.pitch_limit_deg),
         simplify=pl.simplify,
         min_segment=float(pl.min_segment),
+        tilt=pl.tilt,
+        simplify_rounds=pl.simplify_rounds,
     )
     overrides = tuple(
         (name, tuple(float(x) for x in (v if isinstance(v, list) else [v])))

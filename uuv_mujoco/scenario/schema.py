@@ -183,7 +183,12 @@ class PlannerFile(_Model):
     clearance: NonNegative = 1.0
     pitch_limit_deg: Annotated[float, Field(allow_inf_nan=False, gt=0, le=90)] = 20.0
     simplify: bool = True
+    # Rounds of shortcut, tighten and perturb passes; each after the first few gains ~0.1 %.
+    simplify_rounds: Annotated[int, Field(ge=1, le=50)] = 3
     min_segment: NonNegative = 0.0
+    # rrt_star: lean samples steeper than the pitch limit onto it rather than drop them, so
+    # every iteration grows the tree (what a fixed iteration budget needs).
+    tilt: bool = True
 
 
 class GuidanceFile(_Model):

@@ -90,13 +90,18 @@ class PlannerSettings:
     simplify: bool
     min_segment: float
 
+    tilt: bool = True
+    simplify_rounds: int = 3
+
     def build(self) -> SolvesProblems:
+        extra = {"tilt": self.tilt} if self.algorithm == "rrt_star" else {}
         return resolve_planner(
             self.algorithm,
             range=self.range,
             goal_bias=self.goal_bias,
             max_time=self.time_budget_s,
             max_iterations=self.max_iterations,
+            **extra,
         )
 
 

@@ -179,7 +179,8 @@ class Simulator:
         ctrl[i5] = tau5
         ctrl[i6] = tau6
         data, seen, advance = self.data, self.substep_contacts, self.hydro.step
-        seen.clear()
+        if seen:
+            seen.clear()
         for _ in range(self.n_substeps):
             t = data.time
             advance(1)
