@@ -42,7 +42,7 @@ def test_paper_mission_succeeds(paper_result) -> None:
 # the controllers or the planner change on purpose; then regenerate it with
 #   uuv-sim run --out /tmp/p --force --quiet --no-plots && sha256sum /tmp/p/trajectory.csv
 # and say why in the commit.
-PAPER_TRAJECTORY_SHA256 = "5e70207eee32dae8c6fa915d79eafd4fac013eb2042ccc669bb3a121014a542d"
+PAPER_TRAJECTORY_SHA256 = "00e02c7365d2695165bee1634c11fc176680ddb5c8d11c1d12d4517793fb45b6"
 
 
 def test_paper_trajectory_is_pinned(paper_result) -> None:

@@ -128,6 +128,7 @@ def _resolve(
         min_segment=float(pl.min_segment),
         tilt=pl.tilt,
         simplify_rounds=pl.simplify_rounds,
+        rewire_factor=float(pl.rewire_factor),
     )
     overrides = tuple(
         (name, tuple(float(x) for x in (v if isinstance(v, list) else [v])))

@@ -189,6 +189,9 @@ class PlannerFile(_Model):
     # rrt_star: lean samples steeper than the pitch limit onto it rather than drop them, so
     # every iteration grows the tree (what a fixed iteration budget needs).
     tilt: bool = True
+    # rrt_star: scale of the rewiring neighbourhood k (planning.RRTStar's rewire_factor). With
+    # tilt every iteration adds a node, and half the benchmark's 0.3 plans as well, faster.
+    rewire_factor: Annotated[float, Field(allow_inf_nan=False, gt=0, le=10)] = 0.15
 
 
 class GuidanceFile(_Model):

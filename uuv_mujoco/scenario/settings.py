@@ -92,9 +92,14 @@ class PlannerSettings:
 
     tilt: bool = True
     simplify_rounds: int = 3
+    rewire_factor: float = 0.15
 
     def build(self) -> SolvesProblems:
-        extra = {"tilt": self.tilt} if self.algorithm == "rrt_star" else {}
+        extra = (
+            {"tilt": self.tilt, "rewire_factor": self.rewire_factor}
+            if self.algorithm == "rrt_star"
+            else {}
+        )
         return resolve_planner(
             self.algorithm,
             range=self.range,

@@ -7,6 +7,7 @@ ratio's two sides come from the same rounds. The physics figures are in ``bench_
 
 from __future__ import annotations
 
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
@@ -41,18 +42,19 @@ def mission_bench(rounds: int = 3) -> dict[str, float]:
     flight.sim.close()
     scaling = _long_mission_scaling(sc, plan)
     walls = []
-    for _ in range(rounds):
+    for _ in range(2 * rounds - 1):  # the median of an odd count, more than the rounds
         with tempfile.TemporaryDirectory() as out:
             t0 = time.perf_counter()
             write_run(Path(out), run_mission(load_scenario(default_scenario())), plots=False)
             walls.append(time.perf_counter() - t0)
-    wall = sorted(walls)[len(walls) // 2]
+    wall = statistics.median(walls)
     return {
         "mission_steps_per_s": rates["mission"] / flight.dt,
         "mission_realtime_factor": rates["mission"],
         "mission_bare_realtime_factor": rates["bare"],
         "ratio_mission_to_bare": rates["mission"] / rates["bare"],
         "paper_mission_wall_s": wall,
+        "paper_mission_wall_s_min": min(walls),
         "paper_mission_sim_s": steps[0] * flight.dt,
         **scaling,
     }
