@@ -102,6 +102,19 @@ def test_each_subpackage_keeps_its_dependency_rule() -> None:
     assert not bad, "\n".join(bad)
 
 
+# The shared top-level modules every area may use; they import no area themselves.
+SHARED_MODULES = ("frames", "errors", "paths", "outputs")
+
+
+def test_the_shared_top_level_modules_import_no_area() -> None:
+    bad = []
+    for name in SHARED_MODULES:
+        f = ROOT / "uuv_mujoco" / f"{name}.py"
+        assert f.is_file(), f
+        bad += [f"{name}.py imports {t}" for t in _internal_imports(f) if _area(t)]
+    assert not bad, "\n".join(bad)
+
+
 def test_the_rule_walker_sees_relative_imports() -> None:
     # A check that cannot fail is no check: the walker must resolve these three forms.
     sim = ROOT / "uuv_mujoco" / "vehicle" / "simulator.py"

@@ -1,8 +1,8 @@
 """The scenario file's schema (pydantic v2), exactly as written in TOML: degrees, lists.
 
-``scenario.py`` turns a validated ``ScenarioFile`` into the frozen in-memory ``Scenario``
-(radians, numpy arrays, resolved obstacles). Every model forbids unknown keys and is strict
-(no string -> number coercion, no bool as a number); floats must be finite.
+``loader.py`` and ``settings.py`` turn a validated ``ScenarioFile`` into the frozen in-memory
+``Scenario`` (radians, numpy arrays, resolved obstacles). Every model forbids unknown keys and
+is strict (no string -> number coercion, no bool as a number); floats must be finite.
 """
 
 from __future__ import annotations
