@@ -143,7 +143,7 @@ def _summary(result, out: Path) -> None:
         viol = m["clearance_violations"]
         rows += [
             ("waypoints reached", f"{len(m['waypoints_reached'])}/{m['waypoints_total']}"),
-            ("goal missed by", num("goal_miss_distance", ".2f", " m")),
+            ("goal closest approach", num("goal_miss_distance", ".2f", " m")),
             ("mission time", num("mission_time", ".1f", " s")),
             ("path flown", num("path_length_flown", ".1f", " m")),
             ("cross-track rms / max", f"{num('cross_track_rms', '.2f')} / "
