@@ -104,6 +104,8 @@ def test_errors_are_one_line_naming_file_and_field(tmp_path: Path) -> None:
         tmp_path, 'scenarios = ["nope.toml"]'
     )
     assert "same scenario" in _error(tmp_path, head + 'controllers = ["pd", "pd"]\n')
+    msg = _error(tmp_path, 'scenarios = ["tiny\\u0000.toml"]\n')  # no OS "embedded null byte"
+    assert "scenarios[0]" in msg and "printable" in msg
 
 
 def test_bad_input_exits_2_and_writes_nothing(tmp_path: Path, capsys) -> None:

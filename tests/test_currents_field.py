@@ -238,9 +238,11 @@ def test_nans_inside_the_workspace_are_an_error_and_outside_are_ignored(tmp_path
          "dimension 'x' has no coordinate values"),
         (lambda ds: ds.assign_coords(x=[0.0, 30.0, 30.0, 100.0, 120.0]), {}, "current.file",
          "axis 'x' has repeated values"),
+        (lambda ds: ds.assign(u=ds["u"].where(ds["u"] > 1e9, 1e20)), {}, "current.file",
+         "speeds up to 1e+20 m/s inside the workspace region, beyond the 10 m/s bound"),
     ],
     ids=["no-vars", "named-var", "no-depth", "extra-dim", "origin", "start-kind", "start-out",
-         "no-coord", "repeated"],
+         "no-coord", "repeated", "fill-value"],
 )  # fmt: skip
 def test_bad_files_give_one_line_errors(tmp_path: Path, edit, table, loc, message) -> None:
     path = _copy_with(_metric(tmp_path), tmp_path / "bad.nc", edit)

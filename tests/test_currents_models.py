@@ -94,6 +94,11 @@ def test_current_file_plugs_into_a_strict_parent_model() -> None:
         ({"model": "profile", "surface_speed": 0.5, "direction_deg": 0, "shape": "linear",
           "exponent": 0.2}, "current.exponent", 'only for shape = "power"'),
         ({"model": "profile", "direction_deg": 0}, "current.surface_speed", "Field required"),
+        # Finite but beyond any ocean: 10 m/s bounds every speed.
+        ({"velocity_ned": [0, 1e300, 0]}, "current.velocity_ned[1]", "10"),
+        ({**GM, "speed": {"mean": 30.0}}, "current.speed.mean", "within +-10 m/s"),
+        ({"model": "profile", "surface_speed": 11.0, "direction_deg": 0},
+         "current.surface_speed", "10"),
     ],
 )  # fmt: skip
 def test_bad_tables_give_a_one_line_error_with_the_field_path(

@@ -158,15 +158,18 @@ def test_a_route_into_an_obstacle_ends_in_contact(tmp_path: Path, capsys) -> Non
     assert hits and hits[0]["geom"].startswith("obstacle/0/pier") and 20 < hits[0]["time"] < 60
 
 
+# A wall across the whole workspace: planning fails (TIMEOUT).
+WALLED = LEG.replace("waypoints = [[0.0, 0.0, 8.0], [60.0, 0.0, 8.0]]", "").replace(
+    "[route]", "[route]\nstart = [0.0, 0.0, 8.0]\ngoal = [60.0, 0.0, 8.0]"
+) + (
+    '[planner]\nmax_iterations = 200\n[[obstacles]]\ntype = "box"\n'
+    "position = [30.0, 0.0, 10.0]\nsize = [2.0, 100.0, 100.0]\n"
+)
+
+
 def test_metrics_always_have_the_full_key_set(tmp_path: Path, capsys) -> None:
-    walled = LEG.replace("waypoints = [[0.0, 0.0, 8.0], [60.0, 0.0, 8.0]]", "").replace(
-        "[route]", "[route]\nstart = [0.0, 0.0, 8.0]\ngoal = [60.0, 0.0, 8.0]"
-    ) + (
-        '[planner]\nmax_iterations = 200\n[[obstacles]]\ntype = "box"\n'
-        "position = [30.0, 0.0, 10.0]\nsize = [2.0, 100.0, 100.0]\n"
-    )
     out = tmp_path / "run"
-    assert run_cli(["run", str(write(tmp_path, walled)), "--out", str(out), "--quiet"], capsys)[0]
+    assert run_cli(["run", str(write(tmp_path, WALLED)), "--out", str(out), "--quiet"], capsys)[0]
     no_plan = json.loads((out / "metrics.json").read_text())
     assert no_plan["failure"] == "no plan: TIMEOUT"
     code, _, _ = run_cli(["run", str(write(tmp_path, LEG)), "--out", str(out), "--force"], capsys)
@@ -215,6 +218,20 @@ def test_min_clearance_uses_the_hulls_bounding_sphere(tmp_path: Path) -> None:
         (("x = [-10.0, 80.0]", "x = [-1e300, 1e300]"), ("workspace.x", "1000000")),
         (("waypoints = [[0.0, 0.0, 8.0]", "waypoints = [[0.0, 0.0, 1e7]"), ("route.waypoints",)),
         (("seed = 1", 'seed = 1\nname = "a\\u0000b"'), ("name", "printable")),
+        # Finite but absurd physics: bad input (exit 2), not a run that diverges (exit 1).
+        (
+            ("seed = 1", "seed = 1\n[current]\nvelocity_ned = [0.0, 1e300, 0.0]"),
+            ("current.velocity_ned[1]", "10"),
+        ),
+        (
+            ("seed = 1", "seed = 1\n[vehicle]\noverrides.hydro_weight = -1e300"),
+            ("vehicle.overrides.hydro_weight", "[0, 1e+08]"),
+        ),
+        (("seed = 1", "seed = 1\n[surge]\ncruise_speed = 1e300"), ("surge.cruise_speed", "10")),
+        (
+            ("seed = 1", 'seed = 1\n[controller]\nparams_file = "a\\u0000b.json"'),
+            ("controller.params_file", "printable", "\\x00"),
+        ),
     ],
 )
 def test_extreme_values_are_one_line_errors(tmp_path: Path, capsys, change, needles) -> None:
@@ -224,6 +241,43 @@ def test_extreme_values_are_one_line_errors(tmp_path: Path, capsys, change, need
     code, _, err = run_cli(["run", str(write(tmp_path, text)), "--out", str(out)], capsys)
     assert_bad_input(code, err, *needles)
     assert not out.exists()
+
+
+def test_a_nul_in_a_mesh_path_is_a_one_line_error(tmp_path: Path, capsys) -> None:
+    text = (
+        LEG
+        + '[[obstacles]]\ntype = "mesh"\nfile = "rock\\u0000.stl"\nposition = [30.0, 9.0, 8.0]\n'
+    )
+    out = tmp_path / "o"
+    code, _, err = run_cli(["run", str(write(tmp_path, text)), "--out", str(out)], capsys)
+    assert_bad_input(code, err, "obstacles[0].file", "printable", "\\x00")
+    assert "\x00" not in err and not out.exists()
+
+
+def test_mesh_coordinates_are_bounded_without_numpy_warnings(tmp_path: Path, capsys) -> None:
+    (tmp_path / "huge.obj").write_text(
+        "v 0 0 0\nv 1e300 0 0\nv 0 1e300 0\nv 0 0 1e300\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n"
+    )
+    text = LEG + '[[obstacles]]\ntype = "mesh"\nfile = "huge.obj"\nposition = [30.0, 9.0, 8.0]\n'
+    out = tmp_path / "o"
+    code, _, err = run_cli(["run", str(write(tmp_path, text)), "--out", str(out)], capsys)
+    assert_bad_input(code, err, "obstacles[0].file", "huge.obj", "1e+06")
+    assert not out.exists()
+
+
+def test_run_files_are_strict_json_when_planning_fails(tmp_path: Path, capsys) -> None:
+    text = WALLED  # no plan: the infinite path cost must be null
+    out = tmp_path / "o"
+    code, _, _ = run_cli(["run", str(write(tmp_path, text)), "--out", str(out), "--quiet"], capsys)
+
+    def reject(token: str) -> None:
+        raise AssertionError(f"non-standard JSON token {token}")
+
+    assert code in (1, 2)
+    for f in ("plan.json", "metrics.json", "events.json"):
+        if (out / f).exists():
+            json.loads((out / f).read_text(), parse_constant=reject)
+    assert code == 1 and json.loads((out / "plan.json").read_text())["cost"] is None
 
 
 def test_obstacle_names_must_be_printable(tmp_path: Path, capsys) -> None:

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn
 
-from .errors import UserInputError
+from .errors import UserInputError, one_line
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -55,23 +55,28 @@ def _warnings(quiet: bool) -> None:
     import numpy as np
 
     if quiet:
+        import mujoco
+
         warnings.simplefilter("ignore")
         np.seterr(all="ignore")
+        config = mujoco.MjLogConfig.get()
+        config.logto_console = False  # MuJoCo's own warnings still reach its log in --out
+        mujoco.MjLogConfig.set(config)
         from .scenario import convex
 
         convex.set_progress(None)  # no decomposition progress lines either
         return
 
-    def one_line(
+    def format_warning(
         message: Warning | str,
         category: type[Warning],
         filename: str,
         lineno: int,
         line: str | None = None,
     ) -> str:
-        return f"uuv-sim: warning: {' '.join(str(message).split())}\n"
+        return f"uuv-sim: warning: {one_line(message)}\n"
 
-    warnings.formatwarning = one_line  # type: ignore[assignment]
+    warnings.formatwarning = format_warning  # type: ignore[assignment]
 
 
 def _progress(quiet: bool):
@@ -365,8 +370,7 @@ def main(argv: list[str] | None = None) -> int:
         return args.fn(args)
     except (UserInputError, ScenarioError) as exc:
         _remove_if_fresh(getattr(args, "created_out", None))
-        msg = " ".join(str(exc).split())
-        print(f"uuv-sim: error: {msg}", file=sys.stderr)
+        print(f"uuv-sim: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("uuv-sim: interrupted", file=sys.stderr)

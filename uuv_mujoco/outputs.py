@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -84,14 +85,24 @@ def write_atomic(path: Path, data: bytes | str) -> None:
 
 
 def write_json(path: Path, obj: Any) -> None:
-    write_atomic(path, json.dumps(obj, indent=2, sort_keys=False, default=_jsonable) + "\n")
+    """Strict JSON (RFC 8259, which has no Infinity or NaN): a non-finite number is null."""
+    text = json.dumps(_strict(obj), indent=2, sort_keys=False, allow_nan=False)
+    write_atomic(path, text + "\n")
 
 
-def _jsonable(o: Any) -> Any:
+def _strict(o: Any) -> Any:
+    if isinstance(o, dict):
+        return {k: _strict(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_strict(v) for v in o]
     if isinstance(o, np.ndarray):
-        return o.tolist()
+        return _strict(o.tolist())
     if isinstance(o, np.generic):
-        return o.item()
+        o = o.item()
+    if isinstance(o, float) and not math.isfinite(o):
+        return None
+    if o is None or isinstance(o, str | int | float):
+        return o
     raise TypeError(f"not JSON serialisable: {type(o)}")
 
 

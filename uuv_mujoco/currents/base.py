@@ -16,7 +16,10 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 Position = Sequence[float] | FloatArray
 
-__all__ = ["CurrentError", "CurrentModel", "FloatArray", "Position"]
+__all__ = ["MAX_SPEED", "CurrentError", "CurrentModel", "FloatArray", "Position"]
+
+
+MAX_SPEED = 10.0  # m/s: beyond any ocean current (and 4x the hull's top speed)
 
 
 class CurrentError(ValueError):

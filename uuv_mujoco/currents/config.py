@@ -55,12 +55,13 @@ from pydantic import (
     model_validator,
 )
 
-from .base import CurrentError, CurrentModel, FloatArray
+from .base import MAX_SPEED, CurrentError, CurrentModel, FloatArray
 from .constant import ConstantCurrent
 from .gauss_markov import GaussMarkovCurrent, GaussMarkovParams
 from .profile import ProfileCurrent
 
 __all__ = [
+    "MAX_SPEED",
     "MODEL_NAMES",
     "AnyCurrentFile",
     "ConstantCurrentFile",
@@ -76,8 +77,10 @@ __all__ = [
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(allow_inf_nan=False, gt=0)]
 NonNegative = Annotated[float, Field(allow_inf_nan=False, ge=0)]
-Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
-Name = Annotated[str, Field(min_length=1)]
+Speed = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_SPEED, le=MAX_SPEED)]
+SpeedMagnitude = Annotated[float, Field(allow_inf_nan=False, ge=0, le=MAX_SPEED)]
+Vec3 = Annotated[list[Speed], Field(min_length=3, max_length=3)]
+Name = Annotated[str, Field(min_length=1, max_length=4096, pattern=r"^[^\x00-\x1f\x7f]+$")]
 
 # The union's tags: pydantic puts them into error locations (current.<tag>.<key>).
 MODEL_NAMES = ("constant", "gauss_markov", "profile", "field")
@@ -148,6 +151,10 @@ class GaussMarkovCurrentFile(_Model):
     @model_validator(mode="after")
     def _check(self) -> GaussMarkovCurrentFile:
         s, v = self.speed, self.vertical_deg
+        for key in ("mean", "sd", "min", "max"):
+            x = getattr(s, key)
+            if x is not None and abs(x) > MAX_SPEED:
+                raise ValueError(f"speed.{key}: must be within +-{MAX_SPEED:g} m/s, got {x:g}")
         if s.min is None and s.mean < 0:
             raise ValueError(f"speed.mean: must be >= 0 (the default min), got {s.mean}")
         if v is not None:
@@ -161,10 +168,10 @@ class GaussMarkovCurrentFile(_Model):
 class ProfileCurrentFile(_Model):
     model: Literal["profile"]
     shape: Literal["power", "linear"] = "power"
-    surface_speed: NonNegative
+    surface_speed: SpeedMagnitude
     direction_deg: Finite
     exponent: Positive | None = None
-    bottom_speed: NonNegative | None = None
+    bottom_speed: SpeedMagnitude | None = None
     seabed_depth: Positive | None = None
 
     @model_validator(mode="after")

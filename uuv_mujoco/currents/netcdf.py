@@ -36,7 +36,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .base import CurrentError, FloatArray
+from .base import MAX_SPEED, CurrentError, FloatArray
 from .field import GriddedCurrent
 
 __all__ = ["EARTH_RADIUS", "KNOWN_VARIABLES", "load_field"]
@@ -176,6 +176,12 @@ def _load(
             a = a * 0.01
         arrays.append(a)
     _check_nans(arrays, comps, [order[d] for d in target], target, ds, floc)
+    top = max(float(np.abs(a).max(initial=0.0)) for a in arrays)
+    if top > MAX_SPEED:
+        raise CurrentError(
+            floc, f"speeds up to {top:.3g} m/s inside the workspace region, beyond the "
+            f"{MAX_SPEED:g} m/s bound (wrong units, or an unmasked fill value?)",
+        )  # fmt: skip
     east, north = arrays[0], arrays[1]
     down = -arrays[2] if len(arrays) == 3 else np.zeros_like(east)
     data = np.stack([north, east, down], axis=-1)

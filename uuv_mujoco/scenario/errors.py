@@ -14,6 +14,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from ..currents.config import MODEL_NAMES as CURRENT_MODELS
+from ..errors import one_line
 
 
 class ScenarioError(ValueError):
@@ -46,10 +47,6 @@ _TYPE_NAMES = {
     "model_attributes_type": "a table",
     "tuple_type": "a list",
 }
-
-
-def one_line(text: str) -> str:
-    return " ".join(text.split())
 
 
 _UNION_MEMBER_NAMES = ("float", "int", "str", "bool", "constrained-float", "constrained-int")

@@ -20,7 +20,7 @@ from planning import PlanningProblem, World
 
 from .. import frames
 from .errors import FieldError
-from .schema import MeshFile, ObstacleFile, RandomFieldFile
+from .schema import MAX_COORD, MeshFile, ObstacleFile, RandomFieldFile
 
 FloatArray = NDArray[np.float64]
 SUPPORTED_MESH_SUFFIXES = (".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
@@ -120,6 +120,11 @@ def check_mesh(
             loc,
             f"mesh {name} has {int(bad.sum())} non-finite vertices (first: {int(bad.argmax())})",
         )
+    big = float(np.abs(V).max(initial=0.0))
+    if big > MAX_COORD:
+        raise FieldError(
+            loc, f"mesh {name} has vertex coordinates up to {big:.3g}, beyond +-{MAX_COORD:g} m"
+        )
     out_of_range = (F < 0) | np.greater_equal(F, len(V))
     if out_of_range.any():
         i = int(np.flatnonzero(out_of_range.any(axis=1))[0])
@@ -166,6 +171,11 @@ def _mesh_obstacle(
         raise FieldError(f"{loc}.file", f"mesh {path} is degenerate (zero extent)")
     R = frames.rotation_ned_from_euler(*np.radians(spec.orientation_deg))
     pos = np.asarray(spec.position, dtype=float)
+    world = pos + local @ R.T
+    if float(np.abs(world).max()) > MAX_COORD:
+        raise FieldError(
+            f"{loc}.scale", f"mesh {path.name} scaled and placed reaches beyond +-{MAX_COORD:g} m"
+        )
     watertight = bool(mesh.is_watertight)
     if not watertight:
         # The planner then tests its surface only, and MuJoCo its decomposed parts.
@@ -180,7 +190,7 @@ def _mesh_obstacle(
         position=_frozen(pos),
         rotation=_frozen(R),
         source=loc,
-        vertices=_frozen(pos + local @ R.T),
+        vertices=_frozen(world),
         faces=_frozen(faces, np.int64),
         local_vertices=_frozen(local),
         file=path,

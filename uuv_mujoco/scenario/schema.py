@@ -11,6 +11,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ..currents.base import MAX_SPEED
 from ..currents.config import ConstantCurrentFile, CurrentFile
 
 # Coordinates and sizes are bounded, so no workspace overflows float arithmetic or MuJoCo.
@@ -28,7 +29,11 @@ PosRange = Annotated[list[Length], Field(min_length=2, max_length=2)]
 Name = Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[^\x00-\x1f\x7f]+$")]
 Count = Annotated[int, Field(ge=0, le=10_000)]
 
-# MJCF <numeric> names of models/uuv/uuv.xml that a scenario may override, with their lengths.
+# File paths: printable too (a NUL would otherwise surface from the OS as a traceback).
+FilePath = Annotated[str, Field(min_length=1, max_length=4096, pattern=r"^[^\x00-\x1f\x7f]+$")]
+
+# MJCF <numeric> names of models/uuv/uuv.xml that a scenario may override, with their lengths
+# and physical ranges (masses kg / kg m^2, damping per unit of velocity, forces N, lengths m).
 OVERRIDABLE = {
     "hydro_mass_total": 6,
     "hydro_damping_linear": 6,
@@ -38,6 +43,16 @@ OVERRIDABLE = {
     "hydro_z_gravity": 1,
     "hydro_z_buoyancy": 1,
     "hydro_stable_bg": 1,
+}
+OVERRIDE_RANGES = {
+    "hydro_mass_total": (0.0, 1e6),
+    "hydro_damping_linear": (0.0, 1e7),
+    "hydro_damping_quadratic": (0.0, 1e7),
+    "hydro_weight": (0.0, 1e8),
+    "hydro_buoyancy": (0.0, 1e8),
+    "hydro_z_gravity": (-10.0, 10.0),
+    "hydro_z_buoyancy": (-10.0, 10.0),
+    "hydro_stable_bg": (-10.0, 10.0),
 }
 
 
@@ -73,6 +88,10 @@ class VehicleFile(_Model):
             n = 1 if isinstance(value, float | int) else len(value)
             if n != OVERRIDABLE[name]:
                 raise ValueError(f"overrides.{name}: needs {OVERRIDABLE[name]} number(s), got {n}")
+            lo, hi = OVERRIDE_RANGES[name]
+            for x in [value] if isinstance(value, float | int) else value:
+                if not lo <= x <= hi:
+                    raise ValueError(f"overrides.{name}: must be in [{lo:g}, {hi:g}], got {x:g}")
         return self
 
 
@@ -133,7 +152,7 @@ class CapsuleFile(_ObstacleBase):
 
 class MeshFile(_ObstacleBase):
     type: Literal["mesh"]
-    file: Annotated[str, Field(min_length=1)]
+    file: FilePath
     scale: Length | PosVec3 = 1.0
     # coacd concavity threshold (relative to the mesh size): lower follows the surface closer.
     convex_threshold: Annotated[float, Field(allow_inf_nan=False, ge=0.005, le=1)] = 0.05
@@ -240,13 +259,13 @@ class FLCFile(_Model):
 class ControllerFile(_Model):
     type: Literal["flc", "pd"] = "flc"
     preset: Literal["calibrated", "paper"] = "calibrated"
-    params_file: Annotated[str, Field(min_length=1)] | None = None
+    params_file: FilePath | None = None
     flc: FLCFile = Field(default_factory=FLCFile)
     pd: PDFile = Field(default_factory=PDFile)
 
 
 class SurgeFile(_Model):
-    cruise_speed: Positive = 0.7
+    cruise_speed: Annotated[float, Field(allow_inf_nan=False, gt=0, le=MAX_SPEED)] = 0.7
     kp: NonNegative | None = None
     ki: NonNegative | None = None
 

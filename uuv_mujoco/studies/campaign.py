@@ -27,6 +27,7 @@ from ..errors import UserInputError
 from ..mission.metrics import METRIC_KEYS
 from ..scenario import ScenarioError, scenario_from_dict
 from ..scenario.errors import format_validation, one_line
+from ..scenario.schema import FilePath
 from .campaign_paths import PathError, check_path, set_path
 
 # For guidance_laws: "los" is the paper's point mode; ILOS and ALOS steer along segments.
@@ -76,7 +77,7 @@ class AxisFile(_Model):
 class CampaignFile(_Model):
     name: Name | None = None
     description: str = ""
-    scenarios: Annotated[list[Annotated[str, Field(min_length=1)]], Field(min_length=1)]
+    scenarios: Annotated[list[FilePath], Field(min_length=1)]
     seed: Annotated[int, Field(ge=0, lt=2**63)] = 0
     replicates: Annotated[int, Field(ge=1, le=100_000)] | None = None
     seeds: Annotated[list[Annotated[int, Field(ge=0, lt=2**63)]], Field(min_length=1)] | None = None
