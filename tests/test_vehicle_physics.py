@@ -156,7 +156,8 @@ def test_current_carries_an_unpowered_vehicle_along() -> None:
         assert tuple(sim.data.qvel[:3]) == pytest.approx((0.3, -0.2, 0.0), abs=1e-3)
 
 
-def test_divergence_raises_a_clear_error() -> None:
+def test_divergence_raises_a_clear_error(tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs the warning to ./MUJOCO_LOG.TXT
     with (
         Simulator(VehicleConfig(dof=5)) as sim,
         pytest.raises(SimulationDivergedError, match="BADCTRL"),

@@ -255,14 +255,26 @@ static mjtNum surge_force(const mjModel* m, const mjData* d, int id) {
   return u * m->actuator_gear[6 * m->actuator_outadr[id]];
 }
 
+// The body-frame terms both set-ups share: -C_A(nu_r) nu_r with A' = diag(a1, a2, a3, 0, 0, 0),
+// then linear and quadratic damping. nu = (u v w p q r), tau = (X Y Z K M N).
+static void coriolis_damping(const Hydro* h, const mjtNum nu[6], mjtNum tau[6]) {
+  const mjtNum *L = h->lin, *Q = h->quad;
+  mjtNum u = nu[0], v = nu[1], w = nu[2], p = nu[3], q = nu[4], r = nu[5];
+  mjtNum au = h->aniso[0] * u, av = h->aniso[1] * v, aw = h->aniso[2] * w;
+  tau[0] = av * r - aw * q - (L[0] + Q[0] * fabs(u)) * u;
+  tau[1] = aw * p - au * r - (L[1] + Q[1] * fabs(v)) * v;
+  tau[2] = au * q - av * p - (L[2] + Q[2] * fabs(w)) * w;
+  tau[3] = av * w - aw * v - (L[3] + Q[3] * fabs(p)) * p;
+  tau[4] = aw * u - au * w - (L[4] + Q[4] * fabs(q)) * q;
+  tau[5] = au * v - av * u - (L[5] + Q[5] * fabs(r)) * r;
+}
+
 // make_kernel_5dof: qpos = [x, y, z, psi, theta] NED, qvel their rates.
 static void compute5(const Hydro* h, const mjModel* m, mjData* d, const mjtNum* s) {
   const mjtNum* qpos = d->qpos + h->qadr;
   const mjtNum* qvel = d->qvel + h->vadr;
   mjtNum* qfrc = d->qfrc_passive + h->vadr;
-  const mjtNum a1 = h->aniso[0], a2 = h->aniso[1], a3 = h->aniso[2];
   const mjtNum g1 = h->gain[0], g2 = h->gain[1], g3 = h->gain[2], mi = h->m_iso;
-  const mjtNum *L = h->lin, *Q = h->quad;
   const mjtNum B = h->buoyancy, bg = h->bg, net_down = h->net_down;
 
   mjtNum psi = qpos[3], th = qpos[4], psid = qvel[3], thd = qvel[4];
@@ -272,13 +284,11 @@ static void compute5(const Hydro* h, const mjModel* m, mjData* d, const mjtNum* 
   mjtNum v = cp * yr - sp * xr;
   mjtNum w = cp * st * xr + sp * st * yr + ct * zr;
   mjtNum p = -st * psid, q = thd, r = ct * psid;
-  mjtNum au = a1 * u, av = a2 * v, aw = a3 * w;
-  mjtNum fx = av * r - aw * q - (L[0] + Q[0] * fabs(u)) * u + s[3];
-  mjtNum fy = aw * p - au * r - (L[1] + Q[1] * fabs(v)) * v + s[4];
-  mjtNum fz = au * q - av * p - (L[2] + Q[2] * fabs(w)) * w + s[5];
-  mjtNum mx = av * w - aw * v - (L[3] + Q[3] * fabs(p)) * p;
-  mjtNum my = aw * u - au * w - (L[4] + Q[4] * fabs(q)) * q - bg * st;
-  mjtNum mz = au * v - av * u - (L[5] + Q[5] * fabs(r)) * r;
+  const mjtNum nu[6] = {u, v, w, p, q, r};
+  mjtNum t[6];
+  coriolis_damping(h, nu, t);
+  mjtNum fx = t[0] + s[3], fy = t[1] + s[4], fz = t[2] + s[5];
+  mjtNum mx = t[3], my = t[4] - bg * st, mz = t[5];
   fy -= g2 * (fy - mi * (r * u - p * w));
   fz -= g3 * (fz + net_down * ct - mi * (p * v - q * u));
   if (h->surge >= 0) {
@@ -296,9 +306,7 @@ static void compute6(const Hydro* h, const mjModel* m, mjData* d, const mjtNum* 
   const mjtNum* qpos = d->qpos + h->qadr;
   const mjtNum* qvel = d->qvel + h->vadr;
   mjtNum* qfrc = d->qfrc_passive + h->vadr;
-  const mjtNum a1 = h->aniso[0], a2 = h->aniso[1], a3 = h->aniso[2];
   const mjtNum g1 = h->gain[0], g2 = h->gain[1], g3 = h->gain[2], mi = h->m_iso;
-  const mjtNum *L = h->lin, *Q = h->quad;
   const mjtNum B = h->buoyancy, bg = h->bg, net_up = -h->net_down;
 
   mjtNum qw = qpos[3], qx = qpos[4], qy = qpos[5], qz = qpos[6];
@@ -316,13 +324,12 @@ static void compute6(const Hydro* h, const mjModel* m, mjData* d, const mjtNum* 
   mjtNum u = r00 * vx + r10 * vy + r20 * vz;
   mjtNum v = r01 * vx + r11 * vy + r21 * vz;
   mjtNum w = r02 * vx + r12 * vy + r22 * vz;
-  mjtNum au = a1 * u, av = a2 * v, aw = a3 * w;
-  mjtNum fx = av * r - aw * q - (L[0] + Q[0] * fabs(u)) * u + s[3];
-  mjtNum fy = aw * p - au * r - (L[1] + Q[1] * fabs(v)) * v - s[4];
-  mjtNum fz = au * q - av * p - (L[2] + Q[2] * fabs(w)) * w - s[5];
-  mjtNum mx = av * w - aw * v - (L[3] + Q[3] * fabs(p)) * p - bg * r21;
-  mjtNum my = aw * u - au * w - (L[4] + Q[4] * fabs(q)) * q + bg * r20;
-  mjtNum mz = au * v - av * u - (L[5] + Q[5] * fabs(r)) * r;
+  const mjtNum nu[6] = {u, v, w, p, q, r};
+  mjtNum t[6];
+  coriolis_damping(h, nu, t);
+  // Body FLU: the FRD external force flips in y and z; the restoring moment from R's last row.
+  mjtNum fx = t[0] + s[3], fy = t[1] - s[4], fz = t[2] - s[5];
+  mjtNum mx = t[3] - bg * r21, my = t[4] + bg * r20, mz = t[5];
   fy -= g2 * (fy + net_up * r21 - mi * (r * u - p * w));
   fz -= g3 * (fz + net_up * r22 - mi * (p * v - q * u));
   if (h->surge >= 0) {
