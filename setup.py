@@ -17,21 +17,29 @@ MUJOCO = Path(importlib.util.find_spec("mujoco").submodule_search_locations[0])
 LIBMUJOCO = next(MUJOCO.glob("libmujoco.so.*")).name  # e.g. libmujoco.so.4.0.1
 
 
+PLUGIN = "uuv_mujoco.vehicle.plugin.libuuv_hydrodynamics"
+# The per-sample navigation kernels: CPython extensions, each beside its Python oracle.
+KERNEL_ARGS = ["-O2", "-ffp-contract=off", "-Wall", "-Wextra"]
+
+
 class BuildPlugin(build_ext):
-    """Name the library lib<name>.so (no CPython suffix) and export no PyInit symbol."""
+    """Name the plugin's library lib<name>.so (no CPython suffix) and export no PyInit symbol;
+    the kernels are ordinary extension modules."""
 
     def get_ext_filename(self, fullname: str) -> str:
+        if fullname != PLUGIN:
+            return super().get_ext_filename(fullname)
         *package, name = fullname.split(".")
         return str(Path(*package, name + ".so"))
 
     def get_export_symbols(self, ext: Extension) -> list[str]:
-        return []
+        return [] if ext.name == PLUGIN else super().get_export_symbols(ext)
 
 
 setup(
     ext_modules=[
         Extension(
-            "uuv_mujoco.vehicle.plugin.libuuv_hydrodynamics",
+            PLUGIN,
             sources=["uuv_mujoco/vehicle/plugin/hydrodynamics.c"],
             include_dirs=[str(MUJOCO / "include")],
             library_dirs=[str(MUJOCO)],
@@ -39,7 +47,13 @@ setup(
             runtime_library_dirs=["$ORIGIN/../../../mujoco"],
             extra_compile_args=["-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra"],
             extra_link_args=[f"-l:{LIBMUJOCO}", "-lm"],
-        )
+        ),
+        Extension("navigation._ins", sources=["navigation/_ins.c"], extra_compile_args=KERNEL_ARGS),
+        Extension(
+            "uuv_mujoco.sensors._imu",
+            sources=["uuv_mujoco/sensors/_imu.c"],
+            extra_compile_args=KERNEL_ARGS,
+        ),
     ],
     cmdclass={"build_ext": BuildPlugin},
 )

@@ -37,7 +37,8 @@ from navigation.eskf_transition import _P, STATE_SIZE, _Interval
 from navigation.eskf_updates import _MeasurementUpdates
 from navigation.gating import chi2_gate
 from navigation.imu_model import ImuErrorModel
-from navigation.mat9 import _exp9, _mul9, _orthonormalised, _skew_mul, _tmul
+from navigation.ins_mechanisation import predict as _predict
+from navigation.mat9 import _mul9, _orthonormalised, _skew_mul, _tmul
 from navigation.so3 import euler_from_rotation
 from navigation.validation import _finite_scalar, _rotation, _state_covariance, _vec3, _vector
 
@@ -264,47 +265,16 @@ class ErrorStateEKF(_MeasurementUpdates):
         so the covariance is the same either way."""
         if dt != self._dt:
             self._set_dt(dt)
-        dt = self._dt
-        # Tuples of floats (the simulator's IMU) unpack as they are; arrays through tolist.
-        tx, ty, tz = delta_theta.tolist() if type(delta_theta) is np.ndarray else delta_theta
-        ux, uy, uz = delta_v.tolist() if type(delta_v) is np.ndarray else delta_v
-        bx, by, bz = self._bg
-        x, y, z = tx - bx * dt, ty - by * dt, tz - bz * dt
-        bx, by, bz = self._ba
-        ux, uy, uz = ux - bx * dt, uy - by * dt, uz - bz * dt
-        R = self._R
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
-        # Velocity and the trapezoid for position, with a = R dv (nav frame).
-        ax = r00 * ux + r01 * uy + r02 * uz
-        ay = r10 * ux + r11 * uy + r12 * uz
-        az = r20 * ux + r21 * uy + r22 * uz
-        vx, vy, vz = self._v
-        wx, wy, wz = vx + ax, vy + ay, vz + az + self._gdt
-        h = 0.5 * dt
-        px, py, pz = self._p
-        if delta_r is None:
-            self._p = (px + h * (vx + wx), py + h * (vy + wy), pz + h * (vz + wz))
-        else:
-            bx, by, bz = self._ba
-            hh = h * dt
-            qx, qy, qz = delta_r.tolist() if type(delta_r) is np.ndarray else delta_r
-            qx, qy, qz = qx - bx * hh, qy - by * hh, qz - bz * hh
-            self._p = (
-                px + vx * dt + r00 * qx + r01 * qy + r02 * qz,
-                py + vy * dt + r10 * qx + r11 * qy + r12 * qz,
-                pz + vz * dt + r20 * qx + r21 * qy + r22 * qz + h * self._gdt,
-            )
-        self._v = (wx, wy, wz)
-        R = _mul9(R, _exp9(x, y, z))
-        hist = self._hist
-        hist += self._R  # R_i, the rotation at the start of this sample
-        hist += (ax, ay, az)
+        hist = self._hist  # any sequences of 3 floats (the simulator's IMU gives tuples)
+        self._p, self._v, R, self._dth = _predict(
+            self._p, self._v, self._R, self._bg, self._ba, delta_theta, delta_v, delta_r,
+            self._dt, self._gdt, hist,
+        )  # fmt: skip
         self._steps += 1
         if self._steps % _ORTHO_EVERY == 0:
             R = _orthonormalised(R)
             self._sym_due = True
         self._R = R
-        self._dth = (x, y, z)
         if len(hist) >= self._every12:
             self._propagate()
 

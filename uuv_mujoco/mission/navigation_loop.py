@@ -9,6 +9,7 @@ records the sensors, but the flight reads the truth (the trajectory is the paper
 from __future__ import annotations
 
 import math
+from array import array
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,6 +27,12 @@ if TYPE_CHECKING:
 # The filter propagates its covariance every this many IMU samples (0.1 s at 100 Hz); the
 # log reads position_cov at the same rate.
 COVARIANCE_EVERY = 10
+
+# A log row: t, position, euler, body velocity, position_cov (9), gyro and accel bias, lock.
+ROW_WIDTH = 26
+
+# Builds a NamedTuple from a tuple of its fields without the Python-level __new__ call.
+_new = tuple.__new__
 
 # The stream of the filter's initial error: a spawn key of the sensors' seed that no sensor uses.
 INITIAL_ERROR_KEY = 100
@@ -53,10 +60,12 @@ class NavigationLoop:
         self._psi = 0.0  # dead reckoning: the last heading measured
         self._rate = (0.0, 0.0, 0.0)  # the IMU's last angular rate
         self.capacity = capacity
-        self._rows: list[tuple] = []  # one flat row per control step; arrays at the end
+        # One row of ROW_WIDTH floats per control step, flat: no per-step object outlives the
+        # step (the garbage collector's full passes stay cheap); log() makes the arrays.
+        self._rows = array("d")
         self._log_cache: tuple[int, dict[str, np.ndarray]] | None = None
         self._cov = [0.0] * 9
-        self._biases = (0.0,) * 6
+        self._biases = ((0.0,) * 3, (0.0,) * 3)
         self.n = 0
         self.filter: ErrorStateEKF | DeadReckoning | None = None
         self._is_ekf = False
@@ -103,26 +112,29 @@ class NavigationLoop:
         """Sample the sensors at the true state ``s``, update the filter, log, and return the
         estimated state (the truth itself when the source is "truth")."""
         m = self.suite.sample(s)
-        if self.filter is None and self.source != "truth":
-            self._start(s)
+        _, imu, dvl, depth, heading, fix = m
         f = self.filter
-        if m.dvl is not None:
+        if f is None and self.source != "truth":
+            self._start(s)
+            f = self.filter
+        if dvl is not None:
             self._locks[1] += 1
-            self._lock = bool(m.dvl.lock)
+            self._lock = bool(dvl.lock)
             self._locks[0] += self._lock
         if self._is_ekf:
-            self._update_ekf(f, m)  # type: ignore[arg-type]
+            if imu is not None:
+                f.predict(imu.delta_theta, imu.delta_v, imu.dt, imu.delta_r)  # type: ignore[union-attr]
+                self._rate = imu.rate  # the gyro's rate now (the increments are over the interval)
+            if dvl is not None or depth is not None or heading is not None or fix is not None:
+                self._aid_ekf(f, m)  # type: ignore[arg-type]
         elif f is not None:
             self._update_dead_reckoning(f, m, s)  # type: ignore[arg-type]
         est = s if f is None else self._state(s, f)
         self._append(s.t, est, f)
         return est
 
-    def _update_ekf(self, f: ErrorStateEKF, m: Any) -> None:
-        imu = m.imu
-        if imu is not None:
-            f.predict(imu.delta_theta, imu.delta_v, imu.dt, imu.delta_r)
-            self._rate = imu.rate  # the gyro's rate now (the increments are over the interval)
+    def _aid_ekf(self, f: ErrorStateEKF, m: Any) -> None:
+        """The aiding sensors that fired at this step, in a fixed order."""
         c = self.config
         if m.dvl is not None and m.dvl.lock:
             assert c.dvl is not None and self._dvl_lever is not None
@@ -175,29 +187,30 @@ class NavigationLoop:
         """Velocity covariance of the beams' least squares: (A^T A)^-1 times the per-beam
         white variance, for the beams that hit (the run-constant bias and scale factor are
         the filter's DVL-bias state)."""
-        hit = ~np.isnan(np.asarray(sample.ranges))
-        mask = int(sum(1 << i for i in range(len(hit)) if hit[i]))
-        base = self._dvl_cov.get(mask)
-        if base is None:
-            assert self.suite.dvl is not None
-            A = self.suite.dvl.beams_assumed[hit]
-            base = self._dvl_cov[mask] = np.linalg.inv(A.T @ A)
+        ranges = sample.ranges.tolist()
+        mask = sum(1 << i for i, d in enumerate(ranges) if d == d)  # the beams that hit
+        scaled = self._dvl_cov.get(mask)
         c = self.config.dvl
         assert c is not None
-        speed2 = float(np.dot(sample.velocity_body, sample.velocity_body))
+        if scaled is None:
+            assert self.suite.dvl is not None
+            A = self.suite.dvl.beams_assumed[[d == d for d in ranges]]
+            scaled = self._dvl_cov[mask] = np.linalg.inv(A.T @ A) * c.velocity_sd**2
+        vx, vy, vz = sample.velocity_body.tolist()
         # The scale factor's part beyond the cruise speed the bias state was sized for.
-        extra = c.scale_factor**2 * max(0.0, speed2 - self._cruise**2)
-        cov = base * c.velocity_sd**2 + extra * np.eye(3)
-        return cov + self._lever_cov
+        extra = c.scale_factor**2 * max(0.0, vx * vx + vy * vy + vz * vz - self._cruise**2)
+        if extra > 0.0:
+            scaled = scaled + extra * np.eye(3)
+        return scaled + self._lever_cov
 
     def _state(self, s: VehicleState, f: ErrorStateEKF | DeadReckoning) -> VehicleState:
         t = s.t
         if self._is_ekf:
             (x, y, z), (u, v, w), (phi, theta, psi), bg, ba = f.navigation_state()  # type: ignore[union-attr]
             wx, wy, wz = self._rate
-            p, q, r = wx - bg[0], wy - bg[1], wz - bg[2]
-            self._biases = (*bg, *ba)
-            return VehicleState(t, x, y, z, phi, theta, psi, u, v, w, p, q, r)
+            self._biases = (bg, ba)
+            return _new(VehicleState, (t, x, y, z, phi, theta, psi, u, v, w, wx - bg[0],
+                                       wy - bg[1], wz - bg[2]))  # fmt: skip
         x, y, z = f.position.tolist()
         u, v, w = f.velocity_body.tolist()
         return VehicleState(t, x, y, z, s.phi, s.theta, self._psi, u, v, w, s.p, s.q, s.r)
@@ -209,8 +222,8 @@ class NavigationLoop:
         if self._is_ekf and i % COVARIANCE_EVERY == 0:
             # Reading P propagates it: read it at the filter's covariance rate, hold between.
             self._cov = f.position_cov.ravel().tolist()
-        self._rows.append((t, est.x, est.y, est.z, est.phi, est.theta, est.psi, est.u, est.v,
-                           est.w, *self._cov, *self._biases, self._lock))  # fmt: skip
+        bg, ba = self._biases
+        self._rows.extend((*est[:10], *self._cov, *bg, *ba, self._lock))
         self.n = i + 1
 
     # -- results ---------------------------------------------------------------------------
@@ -218,11 +231,11 @@ class NavigationLoop:
     def log(self) -> dict[str, np.ndarray]:
         """navigation.npz: every key at the control rate, aligned with trajectory.npz
         (position_cov read every COVARIANCE_EVERY steps and held between)."""
-        n = len(self._rows)
+        n = len(self._rows) // ROW_WIDTH
         cached = self._log_cache
         if cached is not None and cached[0] == n:
             return cached[1]
-        table = np.array(self._rows, dtype=float).reshape(n, 26)
+        table = np.array(self._rows, dtype=float).reshape(n, ROW_WIDTH)
         out = {
             "t": table[:, 0],
             "position_ned": table[:, 1:4],

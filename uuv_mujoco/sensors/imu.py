@@ -34,26 +34,13 @@ from navigation.so3 import so3_exp, so3_log
 from .. import frames
 from ..vehicle.simulator import VehicleState
 from .imu_errors import ar1_sequence
+from .imu_increment import increment, quat_from_euler
 
 __all__ = ["ERROR_BLOCK", "Imu", "ImuErrors", "quat_from_euler", "so3_exp", "so3_log"]
 
 ERROR_BLOCK = 1024  # IMU error samples drawn at a time
 _ZERO = np.zeros(3)
 Vec3 = tuple[float, float, float]
-
-
-def quat_from_euler(phi: float, theta: float, psi: float) -> tuple[float, float, float, float]:
-    """Unit quaternion (w, x, y, z) of R_nb = Rz(psi) Ry(theta) Rx(phi), in plain floats."""
-    cf, sf = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    ct, st = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cp, sp = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    ctcp, stsp, ctsp, stcp = ct * cp, st * sp, ct * sp, st * cp
-    return (
-        cf * ctcp + sf * stsp,
-        sf * ctcp - cf * stsp,
-        cf * stcp + sf * ctsp,
-        cf * ctsp - sf * stcp,
-    )
 
 
 def _decays(sd: np.ndarray, tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -136,6 +123,7 @@ class Imu:
         self.lever = np.asarray(lever_arm, dtype=float)
         self._has_lever = bool(np.any(self.lever != 0.0))
         self._lever = tuple(float(c) for c in self.lever)
+        self._lever_arg = self._lever if self._has_lever else None
         self._prev: tuple[float, ...] | None = None
         self._err: list[list[float]] = []
         self._next_err = 0
@@ -153,72 +141,15 @@ class Imu:
         first call. rate is the angular rate at the interval's end, with the increment's error
         per second (bias, and white noise of density ARW).
         delta_r = R_k^T (p_{k+1} - p_k - v_k dt - g_n dt^2 / 2) is the position (scrolling)
-        increment of the IMU site, with the error dt/2 times delta_v's."""
-        _, px, py, pz, phi, theta, psi, u, v, ww, p, q, r = s
-        if type(u) is not float:  # numpy scalars (a 6-DOF state): plain floats are faster
-            _, px, py, pz, phi, theta, psi, u, v, ww, p, q, r = map(float, s)
-        w, x, y, z = quat_from_euler(phi, theta, psi)
-        if self._has_lever:
-            lx, ly, lz = self._lever
-            u, v, ww = u + q * lz - r * ly, v + r * lx - p * lz, ww + p * ly - q * lx
-        prev, self._prev = self._prev, (w, x, y, z, u, v, ww, px, py, pz)
+        increment of the IMU site, with the error dt/2 times delta_v's (:mod:`.imu_increment`,
+        compiled)."""
+        prev = self._prev
         if prev is None:
+            self._prev = increment(s, None, self._lever_arg, None, self._g_dt, self.dt)[0]
             return None
-        w0, x0, y0, z0, u0, v0, ww0, px0, py0, pz0 = prev
-        # dq = q0^* q1: R0^T R1 = Rot(dq).
-        dw = w0 * w + x0 * x + y0 * y + z0 * z
-        dx = w0 * x - w * x0 - (y0 * z - z0 * y)
-        dy = w0 * y - w * y0 - (z0 * x - x0 * z)
-        dz = w0 * z - w * z0 - (x0 * y - y0 * x)
-        if dw < 0.0:
-            dw, dx, dy, dz = -dw, -dx, -dy, -dz
-        n = math.sqrt(dx * dx + dy * dy + dz * dz)
-        k = 2.0 * math.atan2(n, dw) / n if n > 0.0 else 2.0
-        # Rot(dq) nu1 = nu1 + dw t + d x t, t = 2 d x nu1.
-        tx, ty, tz = 2.0 * (dy * ww - dz * v), 2.0 * (dz * u - dx * ww), 2.0 * (dx * v - dy * u)
-        # The errors of this sample, from the current block.
-        i = self._next_err
+        i = self._next_err  # the errors of this sample, from the current block
         if i == len(self._err):
             self._err, i = self.errors.static_record(self.block).tolist(), 0
         self._next_err = i + 1
-        e0, e1, e2, e3, e4, e5 = self._err[i]
-        g2 = 2.0 * self._g_dt  # R0^T g_n dt = g dt (third row of R0)
-        gx, gy, gz = (
-            g2 * (x0 * z0 - w0 * y0),
-            g2 * (y0 * z0 + w0 * x0),
-            g2 * (0.5 - x0 * x0 - y0 * y0),
-        )
-        # R0^T d for the NED displacement d of the body origin (rotation by q0^*), plus the
-        # lever arm's own turn (Rot(dq) l - l) for the site.
-        ddx, ddy, ddz = px - px0, py - py0, pz - pz0
-        sx, sy, sz = (
-            2.0 * (z0 * ddy - y0 * ddz),
-            2.0 * (x0 * ddz - z0 * ddx),
-            2.0 * (y0 * ddx - x0 * ddy),
-        )
-        bx = ddx + w0 * sx - (y0 * sz - z0 * sy)
-        by = ddy + w0 * sy - (z0 * sx - x0 * sz)
-        bz = ddz + w0 * sz - (x0 * sy - y0 * sx)
-        if self._has_lever:
-            lx, ly, lz = self._lever
-            tx2, ty2, tz2 = (
-                2.0 * (dy * lz - dz * ly),
-                2.0 * (dz * lx - dx * lz),
-                2.0 * (dx * ly - dy * lx),
-            )
-            bx += dw * tx2 + (dy * tz2 - dz * ty2)
-            by += dw * ty2 + (dz * tx2 - dx * tz2)
-            bz += dw * tz2 + (dx * ty2 - dy * tx2)
-        dt, h = self.dt, 0.5 * self.dt
-        c = 1.0 / dt  # the rate output's error: the increment's, per second
-        return (
-            (k * dx + e0, k * dy + e1, k * dz + e2),
-            (
-                u + dw * tx + (dy * tz - dz * ty) - u0 - gx + e3,
-                v + dw * ty + (dz * tx - dx * tz) - v0 - gy + e4,
-                ww + dw * tz + (dx * ty - dy * tx) - ww0 - gz + e5,
-            ),
-            (bx - u0 * dt - h * gx + h * e3, by - v0 * dt - h * gy + h * e4,
-             bz - ww0 * dt - h * gz + h * e5),
-            (p + c * e0, q + c * e1, r + c * e2),
-        )  # fmt: skip
+        self._prev, out = increment(s, prev, self._lever_arg, self._err[i], self._g_dt, self.dt)
+        return out

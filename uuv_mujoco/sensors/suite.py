@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from array import array
 from typing import NamedTuple
 
 import mujoco
@@ -152,11 +153,14 @@ class SensorSuite:
             if c is not None:
                 self._due[name] = _Schedule(1.0 / c.rate_hz, control_dt)
         self._imu_due = self._due.get("imu")
-        self._imu_rec = self._rec["imu"].append
+        # The IMU's rows, flat floats (no object per sample outlives it: cheap for the GC).
+        self._rec["imu"] = array("d")  # type: ignore[assignment]
+        self._imu_rec = self._rec["imu"].extend
         self._dvl_due = self._due.get("dvl")
         self._depth_due = self._due.get("depth")
         self._heading_due = self._due.get("heading")
         self._fix_due = self._due.get("fix")
+        self._others_at = -math.inf  # the first time any sensor but the IMU is due
 
     def _raw(self, sl: slice | None) -> tuple[float, float, float]:
         """A MuJoCo 3-vector sensor in FRD (FLU -> FRD: y and z change sign); NaN if absent."""
@@ -189,6 +193,8 @@ class SensorSuite:
                     acc, gyro = self._raw(self._acc), self._raw(self._gyro)
                 imu = _new(ImuSample, (dth, dv, self.imu.dt, acc, gyro, dr, rate))
                 self._imu_rec((t, *dth, *dv, *acc, *gyro, *dr, *rate))
+        if t < self._others_at:  # none of the slower sensors is due
+            return _new(Measurements, (t, imu, None, None, None, None))
         due = self._dvl_due
         if due is not None and t >= due.at:
             due.advance(t)
@@ -212,6 +218,10 @@ class SensorSuite:
             fix = self.fix.sample(state)
             if fix is not None:
                 rec["fix"].append((t, *fix.position.tolist(), *fix.sd.tolist()))
+        self._others_at = min(
+            (d.at for d in (self._dvl_due, self._depth_due, self._heading_due, self._fix_due)
+             if d is not None), default=math.inf
+        )  # fmt: skip
         return _new(Measurements, (t, imu, dvl, depth, heading, fix))
 
     def records(self) -> dict[str, np.ndarray]:
@@ -220,8 +230,11 @@ class SensorSuite:
         for name, columns in _COLUMNS.items():
             width = sum(1 if w is None else w for _, _, w in columns)
             rows = self._rec[name]
-            flat = itertools.chain.from_iterable(rows)
-            table = np.fromiter(flat, dtype=float, count=len(rows) * width).reshape(-1, width)
+            if name == "imu":  # already flat
+                table = np.array(rows, dtype=float).reshape(-1, width)
+            else:
+                flat = itertools.chain.from_iterable(rows)
+                table = np.fromiter(flat, dtype=float, count=len(rows) * width).reshape(-1, width)
             i = 0
             for key, dtype, w in columns:
                 if w is None:

@@ -1,0 +1,100 @@
+"""The compiled per-sample kernels against their Python oracles, to the bit."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from navigation import ins_mechanisation
+from navigation.ins_mechanisation import predict_python
+from uuv_mujoco.mission import run_mission
+from uuv_mujoco.paths import default_scenario
+from uuv_mujoco.scenario import load_scenario
+from uuv_mujoco.sensors import imu_increment
+from uuv_mujoco.sensors.imu_increment import increment_python
+from uuv_mujoco.vehicle.simulator import VehicleState
+
+
+def test_the_kernels_are_built() -> None:
+    # pip install builds both; a source tree without it falls back to the oracles.
+    assert ins_mechanisation.KERNEL == "c"
+    assert imu_increment.KERNEL == "c"
+
+
+def _rotation(rng: np.random.Generator) -> tuple[float, ...]:
+    q, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+    return tuple((q * np.sign(np.linalg.det(q))).ravel().tolist())
+
+
+@pytest.mark.parametrize("with_dr", [False, True])
+def test_predict_kernel_equals_its_oracle_to_the_bit(with_dr: bool) -> None:
+    rng = np.random.default_rng(3)
+    for k in range(2000):
+        # Small increments (the series branch of Exp) and large ones (Rodrigues).
+        scale = 1e-3 if k % 2 else 0.5
+        vec = [tuple(rng.standard_normal(3).tolist()) for _ in range(5)]
+        th = tuple((scale * rng.standard_normal(3)).tolist())
+        dr = vec[4] if with_dr else None
+        args = (vec[0], vec[1], _rotation(rng), vec[2], vec[3], th, vec[4], dr,
+                float(rng.uniform(1e-3, 0.1)), float(rng.uniform(0.0, 1.0)))  # fmt: skip
+        h_c: list[float] = []
+        h_py: list[float] = []
+        out_c = ins_mechanisation.predict(*args, h_c)
+        out_py = predict_python(*args, h_py)
+        assert out_c == out_py
+        assert h_c == h_py and len(h_c) == 12
+
+
+def test_predict_kernel_names_a_bad_input() -> None:
+    z3, z9 = (0.0,) * 3, (0.0,) * 9
+    with pytest.raises(ValueError, match="rotation"):
+        ins_mechanisation.predict(z3, z3, z3, z3, z3, z3, z3, None, 0.01, 0.1, [])
+    with pytest.raises(TypeError, match="hist"):
+        ins_mechanisation.predict(z3, z3, z9, z3, z3, z3, z3, None, 0.01, 0.1, ())
+
+
+def _state(rng: np.random.Generator, t: float) -> VehicleState:
+    x = rng.standard_normal(12)
+    x[3:6] *= 2.0  # angles up to a few rad: both signs of dw
+    return VehicleState(t, *x.tolist())
+
+
+@pytest.mark.parametrize("lever", [None, (0.3, -0.05, 0.1)])
+def test_imu_increment_kernel_equals_its_oracle_to_the_bit(lever) -> None:
+    rng = np.random.default_rng(5)
+    prev_c = prev_py = None
+    for k in range(2000):
+        s = _state(rng, 0.01 * k)
+        if k % 7 == 3:  # no rotation at all: the n = 0 branch
+            s = s._replace(phi=0.0, theta=0.0, psi=0.0)
+            prev_c = prev_py = increment_python(s, None, lever, None, 0.098, 0.01)[0]
+        err = tuple(rng.standard_normal(6).tolist())
+        prev_c, out_c = imu_increment.increment(s, prev_c, lever, err, 0.098, 0.01)
+        prev_py, out_py = increment_python(s, prev_py, lever, err, 0.098, 0.01)
+        assert prev_c == prev_py
+        assert out_c == out_py
+        assert (out_c is None) == (k == 0)
+
+
+def test_imu_increment_takes_numpy_scalars() -> None:
+    s = VehicleState(*np.linspace(0.1, 1.3, 13))  # a 6-DOF state's numpy floats
+    prev = increment_python(s, None, None, None, 0.098, 0.01)[0]
+    args = (s._replace(x=np.float64(2.0)), prev, None, (0.0,) * 6, 0.098, 0.01)
+    assert imu_increment.increment(*args) == increment_python(*args)
+    assert all(type(v) is float for v in imu_increment.increment(*args)[0])
+    assert not math.isnan(imu_increment.increment(*args)[1][0][0])
+
+
+def test_an_ekf_mission_on_the_oracles_flies_the_same(monkeypatch) -> None:
+    sc = load_scenario(default_scenario("paper_mission_ekf"))
+    sc = dataclasses.replace(sc, timing=dataclasses.replace(sc.timing, time_limit=30.0))
+    compiled = run_mission(sc)
+    monkeypatch.setattr("navigation.eskf._predict", predict_python)
+    monkeypatch.setattr("uuv_mujoco.sensors.imu.increment", increment_python)
+    oracle = run_mission(sc)
+    for key, value in compiled.navigation.items():
+        np.testing.assert_array_equal(value, oracle.navigation[key], err_msg=key)
+    np.testing.assert_array_equal(compiled.log.column("x"), oracle.log.column("x"))
