@@ -28,6 +28,8 @@ if TYPE_CHECKING:
 # log reads position_cov at the same rate.
 COVARIANCE_EVERY = 10
 
+_ZERO3 = (0.0, 0.0, 0.0)
+
 # A log row: t, position, euler, body velocity, position_cov (9), gyro and accel bias, lock.
 ROW_WIDTH = 26
 
@@ -65,7 +67,6 @@ class NavigationLoop:
         self._rows = array("d")
         self._log_cache: tuple[int, dict[str, np.ndarray]] | None = None
         self._cov = [0.0] * 9
-        self._biases = ((0.0,) * 3, (0.0,) * 3)
         self.n = 0
         self.filter: ErrorStateEKF | DeadReckoning | None = None
         self._is_ekf = False
@@ -121,16 +122,29 @@ class NavigationLoop:
             self._locks[1] += 1
             self._lock = bool(dvl.lock)
             self._locks[0] += self._lock
-        if self._is_ekf:
+        if self._is_ekf:  # the per-step path: inline, one Python call less per step
             if imu is not None:
                 f.predict(imu.delta_theta, imu.delta_v, imu.dt, imu.delta_r)  # type: ignore[union-attr]
                 self._rate = imu.rate  # the gyro's rate now (the increments are over the interval)
             if dvl is not None or depth is not None or heading is not None or fix is not None:
                 self._aid_ekf(f, m)  # type: ignore[arg-type]
-        elif f is not None:
-            self._update_dead_reckoning(f, m, s)  # type: ignore[arg-type]
-        est = s if f is None else self._state(s, f)
-        self._append(s.t, est, f)
+            (x, y, z), (u, v, w), (phi, theta, psi), bg, ba = f.navigation_state()  # type: ignore[union-attr]
+            wx, wy, wz = self._rate
+            est = _new(VehicleState, (s.t, x, y, z, phi, theta, psi, u, v, w, wx - bg[0],
+                                      wy - bg[1], wz - bg[2]))  # fmt: skip
+            i = self.n
+            if i % COVARIANCE_EVERY == 0:
+                # Reading P propagates it: read it at the filter's covariance rate, hold between.
+                self._cov = f.position_cov.ravel().tolist()  # type: ignore[union-attr]
+        else:
+            if f is not None:
+                self._update_dead_reckoning(f, m, s)  # type: ignore[arg-type]
+            est = s if f is None else self._dead_reckoning_state(s, f)  # type: ignore[arg-type]
+            bg = ba = _ZERO3
+            i = self.n
+        if i < self.capacity:
+            self._rows.extend((*est[:10], *self._cov, *bg, *ba, self._lock))
+            self.n = i + 1
         return est
 
     def _aid_ekf(self, f: ErrorStateEKF, m: Any) -> None:
@@ -203,28 +217,10 @@ class NavigationLoop:
             scaled = scaled + extra * np.eye(3)
         return scaled + self._lever_cov
 
-    def _state(self, s: VehicleState, f: ErrorStateEKF | DeadReckoning) -> VehicleState:
-        t = s.t
-        if self._is_ekf:
-            (x, y, z), (u, v, w), (phi, theta, psi), bg, ba = f.navigation_state()  # type: ignore[union-attr]
-            wx, wy, wz = self._rate
-            self._biases = (bg, ba)
-            return _new(VehicleState, (t, x, y, z, phi, theta, psi, u, v, w, wx - bg[0],
-                                       wy - bg[1], wz - bg[2]))  # fmt: skip
+    def _dead_reckoning_state(self, s: VehicleState, f: DeadReckoning) -> VehicleState:
         x, y, z = f.position.tolist()
         u, v, w = f.velocity_body.tolist()
-        return VehicleState(t, x, y, z, s.phi, s.theta, self._psi, u, v, w, s.p, s.q, s.r)
-
-    def _append(self, t: float, est: VehicleState, f: Any) -> None:
-        i = self.n
-        if i >= self.capacity:
-            return
-        if self._is_ekf and i % COVARIANCE_EVERY == 0:
-            # Reading P propagates it: read it at the filter's covariance rate, hold between.
-            self._cov = f.position_cov.ravel().tolist()
-        bg, ba = self._biases
-        self._rows.extend((*est[:10], *self._cov, *bg, *ba, self._lock))
-        self.n = i + 1
+        return VehicleState(s.t, x, y, z, s.phi, s.theta, self._psi, u, v, w, s.p, s.q, s.r)
 
     # -- results ---------------------------------------------------------------------------
     @property
