@@ -233,7 +233,12 @@ class ErrorStateEKF(_MeasurementUpdates):
 
     @property
     def position_cov(self) -> np.ndarray:
-        return self._settle()[_P, _P].copy()
+        """The position block of ``P``. A pending attitude reset acts on the attitude rows and
+        columns only, so it is left pending (cheap to read at every log step)."""
+        if self._hist:
+            self._propagate()
+        B = self._P[_P, _P]
+        return 0.5 * (B + B.T) if self._sym_due else B.copy()
 
     @property
     def last_nis(self) -> float:

@@ -67,6 +67,7 @@ class NavigationLoop:
         self._rows = array("d")
         self._log_cache: tuple[int, dict[str, np.ndarray]] | None = None
         self._cov = [0.0] * 9
+        self._tail: tuple[float, ...] = (0.0,) * (ROW_WIDTH - 10)  # cov, biases, lock
         self.n = 0
         self.filter: ErrorStateEKF | DeadReckoning | None = None
         self._is_ekf = False
@@ -126,7 +127,8 @@ class NavigationLoop:
             if imu is not None:
                 f.predict(imu.delta_theta, imu.delta_v, imu.dt, imu.delta_r)  # type: ignore[union-attr]
                 self._rate = imu.rate  # the gyro's rate now (the increments are over the interval)
-            if dvl is not None or depth is not None or heading is not None or fix is not None:
+            changed = dvl is not None or depth is not None or heading is not None or fix is not None
+            if changed:
                 self._aid_ekf(f, m)  # type: ignore[arg-type]
             (x, y, z), (u, v, w), (phi, theta, psi), bg, ba = f.navigation_state()  # type: ignore[union-attr]
             wx, wy, wz = self._rate
@@ -136,14 +138,20 @@ class NavigationLoop:
             if i % COVARIANCE_EVERY == 0:
                 # Reading P propagates it: read it at the filter's covariance rate, hold between.
                 self._cov = f.position_cov.ravel().tolist()  # type: ignore[union-attr]
+                changed = True
+            if changed:  # the biases move only at an update, the lock only at a DVL ping
+                self._tail = (*self._cov, *bg, *ba, self._lock)
         else:
             if f is not None:
                 self._update_dead_reckoning(f, m, s)  # type: ignore[arg-type]
             est = s if f is None else self._dead_reckoning_state(s, f)  # type: ignore[arg-type]
-            bg = ba = _ZERO3
+            if dvl is not None:
+                self._tail = (*self._cov, *_ZERO3, *_ZERO3, self._lock)
             i = self.n
         if i < self.capacity:
-            self._rows.extend((*est[:10], *self._cov, *bg, *ba, self._lock))
+            rows = self._rows
+            rows.extend(est[:10])
+            rows.extend(self._tail)  # the rest of the row: ROW_WIDTH - 10 floats
             self.n = i + 1
         return est
 
