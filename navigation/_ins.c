@@ -1,10 +1,12 @@
-/* The ESKF's per-sample strapdown mechanisation, compiled: the same arithmetic, in the same
- * order, as navigation.ins_mechanisation.predict_python (its oracle), so that the two agree to
- * the bit (built with -ffp-contract=off). No state of its own: the filter passes its nominal
- * state in as tuples and gets the new one back. */
+/* The ESKF's per-sample arithmetic, compiled. predict: the strapdown mechanisation, the same
+ * arithmetic in the same order as navigation.ins_mechanisation.predict_python, so that the two
+ * agree to the bit (built with -ffp-contract=off). update_scalar, update_vector3: the
+ * measurement updates of navigation.eskf_gain on P in place, equal to their numpy references
+ * to round-off. No state of its own. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+#include <string.h>
 
 /* Below this angle^2 the Rodrigues coefficients use their series (as navigation.mat9). */
 #define SMALL_ANGLE2 1e-4
@@ -138,9 +140,203 @@ static PyObject *predict(PyObject *self, PyObject *const *args, Py_ssize_t nargs
   return out;
 }
 
+
+/* The filter's P: a writable, C-contiguous, square float64 array, at most MAX_STATES wide. */
+#define MAX_STATES 32
+
+static double *square_matrix(PyObject *obj, Py_buffer *view, Py_ssize_t *n) {
+  if (PyObject_GetBuffer(obj, view, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+    return NULL;
+  if (view->ndim != 2 || view->shape[0] != view->shape[1] || view->shape[0] > MAX_STATES ||
+      view->format == NULL || view->format[0] != 'd' || view->format[1] != '\0') {
+    PyBuffer_Release(view);
+    PyErr_SetString(PyExc_ValueError, "P: expected a square C-contiguous float64 array");
+    return NULL;
+  }
+  *n = view->shape[0];
+  return (double *)view->buf;
+}
+
+static PyObject *result(double nis, const double *dx, Py_ssize_t n) {
+  if (dx == NULL) return Py_BuildValue("(dO)", nis, Py_None);
+  PyObject *list = PyList_New(n);
+  if (list == NULL) return NULL;
+  for (Py_ssize_t i = 0; i < n; i++) {
+    PyObject *f = PyFloat_FromDouble(dx[i]);
+    if (f == NULL) {
+      Py_DECREF(list);
+      return NULL;
+    }
+    PyList_SET_ITEM(list, i, f);
+  }
+  return Py_BuildValue("(dN)", nis, list);
+}
+
+/* update_scalar(P, j0, h, r, y, gate) -> (nis, dx | None); see navigation.eskf_gain. */
+static PyObject *update_scalar(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+  (void)self;
+  if (nargs != 6) {
+    PyErr_Format(PyExc_TypeError, "update_scalar: expected 6 arguments, got %zd", nargs);
+    return NULL;
+  }
+  Py_ssize_t nh = PyObject_Length(args[2]);
+  if (nh != 1 && nh != 3) {
+    if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "h: expected 1 or 3 values");
+    return NULL;
+  }
+  double h[3];
+  if (read_floats(args[2], h, nh, "h")) return NULL;
+  Py_ssize_t j0 = PyLong_AsSsize_t(args[1]);
+  double r = PyFloat_AsDouble(args[3]), y = PyFloat_AsDouble(args[4]);
+  double gate = PyFloat_AsDouble(args[5]);
+  if (PyErr_Occurred()) return NULL;
+  Py_buffer view;
+  Py_ssize_t n;
+  double *P = square_matrix(args[0], &view, &n);
+  if (P == NULL) return NULL;
+  if (j0 < 0 || j0 + nh > n) {
+    PyBuffer_Release(&view);
+    PyErr_SetString(PyExc_ValueError, "j0: the columns are outside P");
+    return NULL;
+  }
+  double col[MAX_STATES], S;
+  if (nh == 1) {
+    for (Py_ssize_t i = 0; i < n; i++) col[i] = h[0] != 1.0 ? P[i * n + j0] * h[0] : P[i * n + j0];
+    S = col[j0] * h[0] + r;
+  } else {
+    for (Py_ssize_t i = 0; i < n; i++) {
+      const double *row = P + i * n + j0;
+      col[i] = row[0] * h[0] + row[1] * h[1] + row[2] * h[2];
+    }
+    S = h[0] * col[j0] + h[1] * col[j0 + 1] + h[2] * col[j0 + 2] + r;
+  }
+  double nis = S > 0.0 ? y * y / S : NAN;
+  if (!(nis <= gate)) {
+    PyBuffer_Release(&view);
+    return result(nis, NULL, 0);
+  }
+  double k = 1.0 / sqrt(S), yk = y * k, U[MAX_STATES], dx[MAX_STATES];
+  for (Py_ssize_t i = 0; i < n; i++) {
+    U[i] = col[i] * k;
+    dx[i] = U[i] * yk;
+  }
+  for (Py_ssize_t i = 0; i < n; i++)
+    for (Py_ssize_t j = 0; j < n; j++) P[i * n + j] -= U[i] * U[j];
+  PyBuffer_Release(&view);
+  return result(nis, dx, n);
+}
+
+/* update_vector3(P, j0, H | None, Rm, y, gate) -> (nis, dx | None); see navigation.eskf_gain. */
+static PyObject *update_vector3(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+  (void)self;
+  if (nargs != 6) {
+    PyErr_Format(PyExc_TypeError, "update_vector3: expected 6 arguments, got %zd", nargs);
+    return NULL;
+  }
+  double Rm[9], y[3], H[3 * MAX_STATES];
+  Py_ssize_t m = 3;
+  PyObject *rows = PySequence_Fast(args[3], "Rm");
+  if (rows == NULL) return NULL;
+  int bad = PySequence_Fast_GET_SIZE(rows) != 3;
+  for (Py_ssize_t i = 0; i < 3 && !bad; i++)
+    bad = read_floats(PySequence_Fast_GET_ITEM(rows, i), Rm + 3 * i, 3, "Rm") != 0;
+  Py_DECREF(rows);
+  if (bad) {
+    if (!PyErr_Occurred()) PyErr_SetString(PyExc_ValueError, "Rm: expected 3 x 3");
+    return NULL;
+  }
+  if (read_floats(args[4], y, 3, "y")) return NULL;
+  Py_ssize_t j0 = PyLong_AsSsize_t(args[1]);
+  double gate = PyFloat_AsDouble(args[5]);
+  if (PyErr_Occurred()) return NULL;
+  if (args[2] != Py_None) {
+    Py_buffer hv;
+    if (PyObject_GetBuffer(args[2], &hv, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return NULL;
+    int ok = hv.ndim == 2 && hv.shape[0] == 3 && hv.shape[1] <= MAX_STATES && hv.format &&
+             hv.format[0] == 'd' && hv.format[1] == '\0';
+    if (ok) {
+      m = hv.shape[1];
+      memcpy(H, hv.buf, sizeof(double) * 3 * m);
+    }
+    PyBuffer_Release(&hv);
+    if (!ok) {
+      PyErr_SetString(PyExc_ValueError, "H: expected a 3 x m C-contiguous float64 array");
+      return NULL;
+    }
+  }
+  Py_buffer view;
+  Py_ssize_t n;
+  double *P = square_matrix(args[0], &view, &n);
+  if (P == NULL) return NULL;
+  if (j0 < 0 || j0 + m > n) {
+    PyBuffer_Release(&view);
+    PyErr_SetString(PyExc_ValueError, "j0: the columns are outside P");
+    return NULL;
+  }
+  double PHt[3 * MAX_STATES], S[9]; /* PHt row-major n x 3 */
+  for (Py_ssize_t i = 0; i < n; i++)
+    for (int c = 0; c < 3; c++) {
+      const double *row = P + i * n + j0;
+      double acc;
+      if (args[2] == Py_None) {
+        acc = row[c];
+      } else {
+        acc = 0.0;
+        for (Py_ssize_t k = 0; k < m; k++) acc += row[k] * H[c * m + k];
+      }
+      PHt[3 * i + c] = acc;
+    }
+  for (int a = 0; a < 3; a++)
+    for (int c = 0; c < 3; c++) {
+      double acc;
+      if (args[2] == Py_None) {
+        acc = PHt[3 * (j0 + a) + c];
+      } else {
+        acc = 0.0;
+        for (Py_ssize_t k = 0; k < m; k++) acc += H[a * m + k] * PHt[3 * (j0 + k) + c];
+      }
+      S[3 * a + c] = acc + Rm[3 * a + c];
+    }
+  double s00 = S[0], s10 = S[3], s11 = S[4], s20 = S[6], s21 = S[7], s22 = S[8];
+  if (!(s00 > 0.0)) goto reject;
+  double l00 = sqrt(s00), l10 = s10 / l00, l20 = s20 / l00, d = s11 - l10 * l10;
+  if (!(d > 0.0)) goto reject;
+  double l11 = sqrt(d), l21 = (s21 - l20 * l10) / l11;
+  d = s22 - l20 * l20 - l21 * l21;
+  if (!(d > 0.0)) goto reject;
+  double l22 = sqrt(d);
+  double i00 = 1.0 / l00, i11 = 1.0 / l11, i22 = 1.0 / l22;
+  double i10 = -l10 * i00 * i11, i21 = -l21 * i11 * i22, i20 = -(l20 * i00 + l21 * i10) * i22;
+  double e0 = i00 * y[0], e1 = i10 * y[0] + i11 * y[1], e2 = i20 * y[0] + i21 * y[1] + i22 * y[2];
+  double nis = e0 * e0 + e1 * e1 + e2 * e2;
+  if (!(nis <= gate)) {
+    PyBuffer_Release(&view);
+    return result(nis, NULL, 0);
+  }
+  double U[3 * MAX_STATES], dx[MAX_STATES];
+  for (Py_ssize_t i = 0; i < n; i++) {
+    const double *p = PHt + 3 * i;
+    double u0 = p[0] * i00, u1 = p[0] * i10 + p[1] * i11, u2 = p[0] * i20 + p[1] * i21 + p[2] * i22;
+    U[3 * i] = u0, U[3 * i + 1] = u1, U[3 * i + 2] = u2;
+    dx[i] = u0 * e0 + u1 * e1 + u2 * e2;
+  }
+  for (Py_ssize_t i = 0; i < n; i++)
+    for (Py_ssize_t j = 0; j < n; j++)
+      P[i * n + j] -= U[3 * i] * U[3 * j] + U[3 * i + 1] * U[3 * j + 1] + U[3 * i + 2] * U[3 * j + 2];
+  PyBuffer_Release(&view);
+  return result(nis, dx, n);
+reject:
+  PyBuffer_Release(&view);
+  return result(NAN, NULL, 0);
+}
+
 static PyMethodDef methods[] = {
     {"predict", (PyCFunction)(void (*)(void))predict, METH_FASTCALL,
      "One IMU sample of the nominal mechanisation (see navigation.ins_mechanisation)."},
+    {"update_scalar", (PyCFunction)(void (*)(void))update_scalar, METH_FASTCALL,
+     "A scalar measurement update of P in place (see navigation.eskf_gain)."},
+    {"update_vector3", (PyCFunction)(void (*)(void))update_vector3, METH_FASTCALL,
+     "A 3-D measurement update of P in place (see navigation.eskf_gain)."},
     {NULL, NULL, 0, NULL},
 };
 

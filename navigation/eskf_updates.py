@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from navigation.eskf_gain import update_scalar, update_vector3
 from navigation.mat9 import _exp9, _mul9
 from navigation.validation import _cov3, _finite_scalar, _variance, _vec3
 
@@ -65,33 +66,18 @@ class _MeasurementUpdates:
         reset multiplies)."""
         if self._hist:
             self._propagate()
-        P = self._P
-        if len(h) == 1:
-            col = P[:, j0]
-            h0 = h[0]
-            if h0 != 1.0:
-                col = col * h0
-            S = float(col[j0]) * h0 + r
-        else:
-            if j0 == 6 and self._G is not None:  # H <- H Gf
-                g00, g01, g02, g10, g11, g12, g20, g21, g22 = self._G
-                a, b, c = h
-                h = (
-                    a * g00 + b * g10 + c * g20,
-                    a * g01 + b * g11 + c * g21,
-                    a * g02 + b * g12 + c * g22,
-                )
-            col = P[:, j0 : j0 + 3] @ h
-            c0, c1, c2 = col[j0 : j0 + 3].tolist()
-            S = h[0] * c0 + h[1] * c1 + h[2] * c2 + r
-        nis = y * y / S if S > 0.0 else math.nan
+        if len(h) == 3 and j0 == 6 and self._G is not None:  # H <- H Gf
+            g00, g01, g02, g10, g11, g12, g20, g21, g22 = self._G
+            a, b, c = h
+            h = (
+                a * g00 + b * g10 + c * g20,
+                a * g01 + b * g11 + c * g21,
+                a * g02 + b * g12 + c * g22,
+            )
+        nis, dx = update_scalar(self._P, j0, h, r, y, self._gate1)
         self._last_nis = nis
-        if not nis <= self._gate1:  # also rejects a NaN NIS
+        if dx is None:  # rejected by the gate (also a NaN NIS)
             return False
-        k = 1.0 / math.sqrt(S)
-        U = col * k  # P H^T / sqrt(S)
-        dx = (U * (y * k)).tolist()  # K y = P H^T y / S
-        P -= np.multiply.outer(U, U)  # P - K S K^T, exactly symmetric
         self._inject(dx)
         return True
 
@@ -103,53 +89,11 @@ class _MeasurementUpdates:
         H must already include a pending reset on its attitude columns (update_dvl does)."""
         if self._hist:
             self._propagate()
-        P = self._P
-        if H is None:
-            PHt = P[:, j0 : j0 + 3]
-            HPHt = PHt[j0 : j0 + 3].tolist()
-        else:
-            PHt = P[:, j0 : j0 + H.shape[1]] @ H.T
-            HPHt = (H @ PHt[j0 : j0 + H.shape[1]]).tolist()
-        # S = H P H^T + Rm = L L^T (Cholesky, in floats; lower triangle of S).
-        s00 = HPHt[0][0] + Rm[0][0]
-        s10 = HPHt[1][0] + Rm[1][0]
-        s11 = HPHt[1][1] + Rm[1][1]
-        s20 = HPHt[2][0] + Rm[2][0]
-        s21 = HPHt[2][1] + Rm[2][1]
-        s22 = HPHt[2][2] + Rm[2][2]
-        if not s00 > 0.0:
-            self._last_nis = math.nan
-            return False
-        l00 = math.sqrt(s00)
-        l10, l20 = s10 / l00, s20 / l00
-        d = s11 - l10 * l10
-        if not d > 0.0:
-            self._last_nis = math.nan
-            return False
-        l11 = math.sqrt(d)
-        l21 = (s21 - l20 * l10) / l11
-        d = s22 - l20 * l20 - l21 * l21
-        if not d > 0.0:
-            self._last_nis = math.nan
-            return False
-        l22 = math.sqrt(d)
-        # L^-1 (lower triangular) and e = L^-1 y: nis = |e|^2.
-        i00, i11, i22 = 1.0 / l00, 1.0 / l11, 1.0 / l22
-        i10 = -l10 * i00 * i11
-        i21 = -l21 * i11 * i22
-        i20 = -(l20 * i00 + l21 * i10) * i22
-        y0, y1, y2 = y
-        e0 = i00 * y0
-        e1 = i10 * y0 + i11 * y1
-        e2 = i20 * y0 + i21 * y1 + i22 * y2
-        nis = e0 * e0 + e1 * e1 + e2 * e2
+        nis, dx = update_vector3(self._P, j0, H, Rm, y, self._gate3)
         self._last_nis = nis
-        if not nis <= self._gate3:
+        if dx is None:
             return False
-        U = PHt @ np.array(((i00, i10, i20), (0.0, i11, i21), (0.0, 0.0, i22)))  # P H^T L^-T
-        dx = (U @ (e0, e1, e2)).tolist()  # K y = P H^T S^-1 y
-        P -= U @ U.T  # P - K S K^T (symmetrised later: see _settle, _propagate)
-        self._sym_due = True
+        self._sym_due = True  # P - U U^T, symmetrised later: see _settle, _propagate
         self._inject(dx)
         return True
 

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from navigation import ins_mechanisation
+from navigation import eskf_gain, ins_mechanisation
 from navigation.ins_mechanisation import predict_python
 from uuv_mujoco.mission import run_mission
 from uuv_mujoco.paths import default_scenario
@@ -21,6 +21,7 @@ from uuv_mujoco.vehicle.simulator import VehicleState
 def test_the_kernels_are_built() -> None:
     # pip install builds both; a source tree without it falls back to the oracles.
     assert ins_mechanisation.KERNEL == "c"
+    assert eskf_gain.update_scalar.__module__ == "navigation._ins"
     assert imu_increment.KERNEL == "c"
 
 
@@ -56,6 +57,59 @@ def test_predict_kernel_names_a_bad_input() -> None:
         ins_mechanisation.predict(z3, z3, z9, z3, z3, z3, z3, None, 0.01, 0.1, ())
 
 
+def _covariance(rng: np.random.Generator, n: int) -> np.ndarray:
+    A = rng.standard_normal((n, n))
+    return A @ A.T + n * np.eye(n)
+
+
+@pytest.mark.parametrize("n", [15, 18])
+def test_update_kernels_equal_their_numpy_references(n: int) -> None:
+    rng = np.random.default_rng(11)
+    accepted = 0
+    for k in range(400):
+        P = _covariance(rng, n)
+        y = float(rng.standard_normal()) * (0.1 if k % 3 else 30.0)  # some fail the gate
+        if k % 2:
+            args = (2, (1.0,) if k % 4 == 1 else (0.7,), 0.3, y, 10.0)
+            kernel, reference = eskf_gain.update_scalar, eskf_gain.update_scalar_python
+        else:
+            m = 3 if k % 4 == 0 else 6
+            H = None if k % 8 == 0 else np.ascontiguousarray(rng.standard_normal((3, m)))
+            R = _covariance(rng, 3).tolist()
+            args = (3, H, R, tuple(rng.standard_normal(3).tolist()), 40.0)
+            kernel, reference = eskf_gain.update_vector3, eskf_gain.update_vector3_python
+        P_c, P_py = P.copy(), P.copy()
+        nis_c, dx_c = kernel(P_c, *args)
+        nis_py, dx_py = reference(P_py, *args)
+        assert nis_c == pytest.approx(nis_py, rel=1e-12)
+        assert (dx_c is None) == (dx_py is None)
+        if dx_c is not None:
+            accepted += 1
+            np.testing.assert_allclose(dx_c, dx_py, rtol=1e-11, atol=1e-14)
+        np.testing.assert_allclose(P_c, P_py, rtol=1e-11, atol=1e-12 * float(np.abs(P).max()))
+    assert 100 < accepted < 400  # both branches of the gate
+
+
+def test_the_scalar_update_kernel_is_exact_for_one_column() -> None:
+    # One nonzero H column: elementwise arithmetic only, the same bits as numpy's.
+    rng = np.random.default_rng(2)
+    P = _covariance(rng, 18)
+    P_c, P_py = P.copy(), P.copy()
+    assert eskf_gain.update_scalar(P_c, 2, (1.0,), 0.3, 0.1, 10.0) == (
+        eskf_gain.update_scalar_python(P_py, 2, (1.0,), 0.3, 0.1, 10.0)
+    )
+    assert np.array_equal(P_c, P_py)
+
+
+def test_update_kernels_name_a_bad_input() -> None:
+    with pytest.raises(ValueError, match="P"):
+        eskf_gain.update_scalar(np.eye(3)[:, :2].copy(), 0, (1.0,), 1.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="j0"):
+        eskf_gain.update_scalar(np.eye(3), 2, (1.0, 0.0, 0.0), 1.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="H"):
+        eskf_gain.update_vector3(np.eye(6), 0, np.zeros((2, 3)), np.eye(3).tolist(), (0, 0, 0), 1)
+
+
 def _state(rng: np.random.Generator, t: float) -> VehicleState:
     x = rng.standard_normal(12)
     x[3:6] *= 2.0  # angles up to a few rad: both signs of dw
@@ -89,12 +143,16 @@ def test_imu_increment_takes_numpy_scalars() -> None:
 
 
 def test_an_ekf_mission_on_the_oracles_flies_the_same(monkeypatch) -> None:
+    # Bit for bit through the mechanisation and the IMU; to round-off through the updates.
     sc = load_scenario(default_scenario("paper_mission_ekf"))
     sc = dataclasses.replace(sc, timing=dataclasses.replace(sc.timing, time_limit=30.0))
     compiled = run_mission(sc)
     monkeypatch.setattr("navigation.eskf._predict", predict_python)
     monkeypatch.setattr("uuv_mujoco.sensors.imu.increment", increment_python)
+    monkeypatch.setattr("navigation.eskf_updates.update_scalar", eskf_gain.update_scalar_python)
+    monkeypatch.setattr("navigation.eskf_updates.update_vector3", eskf_gain.update_vector3_python)
     oracle = run_mission(sc)
     for key, value in compiled.navigation.items():
-        np.testing.assert_array_equal(value, oracle.navigation[key], err_msg=key)
-    np.testing.assert_array_equal(compiled.log.column("x"), oracle.log.column("x"))
+        np.testing.assert_allclose(value, oracle.navigation[key], rtol=1e-9, atol=1e-12,
+                                   err_msg=key)  # fmt: skip
+    np.testing.assert_allclose(compiled.log.column("x"), oracle.log.column("x"), atol=1e-9)

@@ -239,7 +239,8 @@ class NavigationLoop:
         cached = self._log_cache
         if cached is not None and cached[0] == n:
             return cached[1]
-        table = np.array(self._rows, dtype=float).reshape(n, ROW_WIDTH)
+        # A copy of the whole rows first: a viewer thread may read while a row is half written.
+        table = np.array(self._rows[: n * ROW_WIDTH], dtype=float).reshape(n, ROW_WIDTH)
         out = {
             "t": table[:, 0],
             "position_ned": table[:, 1:4],
