@@ -2,7 +2,8 @@
  * arithmetic in the same order as navigation.ins_mechanisation.predict_python, so that the two
  * agree to the bit (built with -ffp-contract=off). update_scalar, update_vector3: the
  * measurement updates of navigation.eskf_gain on P in place, equal to their numpy references
- * to round-off. No state of its own. */
+ * to round-off; assemble_transition: the covariance propagation's F, likewise. No state of
+ * its own. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
@@ -330,9 +331,112 @@ reject:
   return result(NAN, NULL, 0);
 }
 
+/* [s]x M for a row-major 3x3 M (navigation.mat9._skew_mul). */
+static void skew_mul(double sx, double sy, double sz, const double *r, double *out) {
+  for (int j = 0; j < 3; j++) {
+    out[j] = sy * r[6 + j] - sz * r[3 + j];
+    out[3 + j] = sz * r[j] - sx * r[6 + j];
+    out[6 + j] = sx * r[3 + j] - sy * r[j];
+  }
+}
+
+/* A^T B + d I (navigation.mat9._tmul). */
+static void tmul(const double *a, const double *b, double d, double *out) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++)
+      out[3 * i + j] = a[i] * b[j] + a[3 + i] * b[3 + j] + a[6 + i] * b[6 + j] + (i == j ? d : 0.0);
+}
+
+/* assemble_transition(F, index, W, hist, G | None, RN, gn): the aggregated transition's blocks
+ * written into F at index (navigation.eskf_transition.assemble_transition_python). */
+static PyObject *assemble_transition(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+  (void)self;
+  if (nargs != 7) {
+    PyErr_Format(PyExc_TypeError, "assemble_transition: expected 7 arguments, got %zd", nargs);
+    return NULL;
+  }
+  double G[9], RN[9], gn = PyFloat_AsDouble(args[6]);
+  if (PyErr_Occurred()) return NULL;
+  int has_g = args[4] != Py_None;
+  if ((has_g && read_floats(args[4], G, 9, "G")) || read_floats(args[5], RN, 9, "RN")) return NULL;
+  PyObject *hist = args[3];
+  if (!PyList_Check(hist) || PyList_GET_SIZE(hist) % 12 != 0 || PyList_GET_SIZE(hist) == 0) {
+    PyErr_SetString(PyExc_ValueError, "hist: expected a non-empty list of 12 floats per sample");
+    return NULL;
+  }
+  Py_ssize_t n = PyList_GET_SIZE(hist) / 12;
+  Py_buffer fv, iv, wv;
+  if (PyObject_GetBuffer(args[0], &fv, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0)
+    return NULL;
+  if (PyObject_GetBuffer(args[1], &iv, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+    PyBuffer_Release(&fv);
+    return NULL;
+  }
+  if (PyObject_GetBuffer(args[2], &wv, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) {
+    PyBuffer_Release(&fv);
+    PyBuffer_Release(&iv);
+    return NULL;
+  }
+  PyObject *out = NULL;
+  Py_ssize_t nf = fv.len / (Py_ssize_t)sizeof(double);
+  if (strcmp(fv.format, "d") != 0 || strcmp(wv.format, "d") != 0 || wv.ndim != 2 ||
+      wv.shape[0] != 7 || wv.shape[1] != n || iv.itemsize != 8 ||
+      (strcmp(iv.format, "l") != 0 && strcmp(iv.format, "q") != 0) || iv.len != 72 * 8) {
+    PyErr_SetString(PyExc_ValueError,
+                    "assemble_transition: F float64, index 72 int64, W 7 x n float64");
+    goto done;
+  }
+  const double *W = (const double *)wv.buf;
+  const long long *index = (const long long *)iv.buf;
+  double z[3][9] = {{0}}, sv[4][3] = {{0}}, R0[9];
+  for (Py_ssize_t i = 0; i < n; i++) {
+    double h[12];
+    for (int k = 0; k < 12; k++) {
+      h[k] = PyFloat_AsDouble(PyList_GET_ITEM(hist, 12 * i + k));
+      if (h[k] == -1.0 && PyErr_Occurred()) goto done;
+    }
+    if (i == 0) memcpy(R0, h, sizeof R0);
+    for (int r = 0; r < 3; r++)
+      for (int k = 0; k < 9; k++) z[r][k] += W[r * n + i] * h[k];
+    for (int r = 0; r < 4; r++)
+      for (int k = 0; k < 3; k++) sv[r][k] += W[(3 + r) * n + i] * h[9 + k];
+  }
+  double R0G[9], v[72];
+  if (has_g)
+    mul9(R0, G, R0G);
+  else
+    memcpy(R0G, R0, sizeof R0G);
+  /* sv rows: S2 (W row 3), S1, S4, S3, as _propagate's s2, s1, s4, s3. */
+  skew_mul(sv[0][0], sv[0][1], sv[0][2], R0G, v);
+  skew_mul(sv[1][0], sv[1][1], sv[1][2], R0G, v + 9);
+  skew_mul(sv[2][0], sv[2][1], sv[2][2], R0, v + 18);
+  skew_mul(sv[3][0], sv[3][1], sv[3][2], R0, v + 27);
+  memcpy(v + 36, z[0], sizeof z[0]);
+  memcpy(v + 45, z[1], sizeof z[1]);
+  tmul(RN, R0G, 0.0, v + 54);
+  tmul(RN, z[2], gn, v + 63);
+  double *F = (double *)fv.buf;
+  for (int k = 0; k < 72; k++) {
+    if (index[k] < 0 || index[k] >= nf) {
+      PyErr_SetString(PyExc_ValueError, "index: outside F");
+      goto done;
+    }
+    F[index[k]] = v[k];
+  }
+  out = Py_None;
+  Py_INCREF(out);
+done:
+  PyBuffer_Release(&fv);
+  PyBuffer_Release(&iv);
+  PyBuffer_Release(&wv);
+  return out;
+}
+
 static PyMethodDef methods[] = {
     {"predict", (PyCFunction)(void (*)(void))predict, METH_FASTCALL,
      "One IMU sample of the nominal mechanisation (see navigation.ins_mechanisation)."},
+    {"assemble_transition", (PyCFunction)(void (*)(void))assemble_transition, METH_FASTCALL,
+     "The aggregated transition's blocks into F (see navigation.eskf_transition)."},
     {"update_scalar", (PyCFunction)(void (*)(void))update_scalar, METH_FASTCALL,
      "A scalar measurement update of P in place (see navigation.eskf_gain)."},
     {"update_vector3", (PyCFunction)(void (*)(void))update_vector3, METH_FASTCALL,

@@ -33,12 +33,12 @@ import math
 
 import numpy as np
 
-from navigation.eskf_transition import _P, STATE_SIZE, _Interval
+from navigation.eskf_transition import _P, STATE_SIZE, _Interval, assemble_transition
 from navigation.eskf_updates import _MeasurementUpdates
 from navigation.gating import chi2_gate
 from navigation.imu_model import ImuErrorModel
 from navigation.ins_mechanisation import predict as _predict
-from navigation.mat9 import _mul9, _orthonormalised, _skew_mul, _tmul
+from navigation.mat9 import _orthonormalised
 from navigation.so3 import euler_from_rotation
 from navigation.validation import _finite_scalar, _rotation, _state_covariance, _vec3, _vector
 
@@ -299,27 +299,9 @@ class ErrorStateEKF(_MeasurementUpdates):
         if c is None:
             c = self._intervals[n] = _Interval(n, self._dt, self.imu, self._min_var, self._nx)
         self._hist = []
-        Z = (c.W @ np.array(hist).reshape(n, 12)).tolist()
-        R0 = hist[:9]
-        # A pending reset Gf right-multiplies F: only the attitude columns, R_0 -> R_0 G.
-        R0G = R0 if self._G is None else _mul9(R0, self._G)
-        self._G = None
-        RN = self._R
-        s2, s1, s4, s3 = Z[3], Z[4], Z[5], Z[6]
         F = c.F0.copy()
-        F.put(
-            c.index,
-            [
-                *_skew_mul(s2[9], s2[10], s2[11], R0G),  # -[S2]x R_0
-                *_skew_mul(s1[9], s1[10], s1[11], R0G),  # -[S1]x R_0
-                *_skew_mul(s4[9], s4[10], s4[11], R0),
-                *_skew_mul(s3[9], s3[10], s3[11], R0),
-                *Z[0][:9],  # -Rp
-                *Z[1][:9],  # -Rs
-                *_tmul(RN, R0G),  # R_N^T R_0
-                *_tmul(RN, Z[2][:9], c.gn),  # -R_N^T G_N
-            ],
-        )
+        assemble_transition(F, c.index, c.W, hist, self._G, self._R, c.gn)
+        self._G = None
         P = F @ self._P @ F.T
         P += c.Q
         if self._sym_due:

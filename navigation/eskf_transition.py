@@ -42,6 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 from navigation.imu_model import ImuErrorModel
+from navigation.mat9 import _mul9, _skew_mul, _tmul
 
 __all__ = ["STATE_SIZE"]
 
@@ -115,3 +116,42 @@ def _block_index(blocks: tuple[tuple[int, int], ...], size: int = STATE_SIZE) ->
 _F_BLOCKS = ((0, 6), (3, 6), (0, 12), (3, 12), (0, 9), (3, 9), (6, 6), (6, 12))
 _F_INDEX = _block_index(_F_BLOCKS)
 _F_INDEX18 = _block_index(_F_BLOCKS, DVL_BIAS_STATE_SIZE)
+
+
+def assemble_transition_python(
+    F: np.ndarray,
+    index: np.ndarray,
+    W: np.ndarray,
+    hist: list[float],
+    G: tuple[float, ...] | None,
+    RN: tuple[float, ...],
+    gn: float,
+) -> None:
+    """Write the aggregated transition's blocks (``_F_BLOCKS``) into ``F`` (a copy of F0) at
+    ``index``, from the history ``hist`` (R_i and a_i, 12 floats per sample), its weights ``W``,
+    the pending reset ``G`` (None: none) and the rotation ``RN`` at the interval's end."""
+    n = len(hist) // 12
+    Z = (W @ np.array(hist).reshape(n, 12)).tolist()
+    R0 = hist[:9]
+    # A pending reset Gf right-multiplies F: only the attitude columns, R_0 -> R_0 G.
+    R0G = R0 if G is None else _mul9(R0, G)
+    s2, s1, s4, s3 = Z[3], Z[4], Z[5], Z[6]
+    F.put(
+        index,
+        [
+            *_skew_mul(s2[9], s2[10], s2[11], R0G),  # -[S2]x R_0
+            *_skew_mul(s1[9], s1[10], s1[11], R0G),  # -[S1]x R_0
+            *_skew_mul(s4[9], s4[10], s4[11], R0),
+            *_skew_mul(s3[9], s3[10], s3[11], R0),
+            *Z[0][:9],  # -Rp
+            *Z[1][:9],  # -Rs
+            *_tmul(RN, R0G),  # R_N^T R_0
+            *_tmul(RN, Z[2][:9], gn),  # -R_N^T G_N
+        ],
+    )
+
+
+try:  # the compiled kernel (navigation/_ins.c), equal to the reference to round-off
+    from navigation._ins import assemble_transition
+except ImportError:
+    assemble_transition = assemble_transition_python

@@ -8,7 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from navigation import eskf_gain, ins_mechanisation
+from navigation import ImuErrorModel, eskf_gain, ins_mechanisation
+from navigation.eskf_transition import (
+    _Interval,
+    assemble_transition,
+    assemble_transition_python,
+)
 from navigation.ins_mechanisation import predict_python
 from uuv_mujoco.mission import run_mission
 from uuv_mujoco.paths import default_scenario
@@ -22,6 +27,7 @@ def test_the_kernels_are_built() -> None:
     # pip install builds both; a source tree without it falls back to the oracles.
     assert ins_mechanisation.KERNEL == "c"
     assert eskf_gain.update_scalar.__module__ == "navigation._ins"
+    assert assemble_transition.__module__ == "navigation._ins"
     assert imu_increment.KERNEL == "c"
 
 
@@ -110,6 +116,24 @@ def test_update_kernels_name_a_bad_input() -> None:
         eskf_gain.update_vector3(np.eye(6), 0, np.zeros((2, 3)), np.eye(3).tolist(), (0, 0, 0), 1)
 
 
+@pytest.mark.parametrize(("n", "size"), [(1, 15), (10, 15), (10, 18), (7, 18)])
+def test_transition_kernel_equals_its_reference(n: int, size: int) -> None:
+    rng = np.random.default_rng(n + size)
+    imu = ImuErrorModel.tactical()
+    c = _Interval(n, 0.01, imu, 1e-12, size)
+    for k in range(50):
+        hist: list[float] = []
+        for _ in range(n):
+            hist += [*_rotation(rng), *(0.01 * rng.standard_normal(3)).tolist()]
+        G = None if k % 2 else _rotation(rng)
+        RN = _rotation(rng)
+        F_c, F_py = c.F0.copy(), c.F0.copy()
+        assemble_transition(F_c, c.index, c.W, hist, G, RN, c.gn)
+        assemble_transition_python(F_py, c.index, c.W, hist, G, RN, c.gn)
+        np.testing.assert_allclose(F_c, F_py, rtol=1e-12, atol=1e-15)
+        assert not np.array_equal(F_c, c.F0)
+
+
 def _state(rng: np.random.Generator, t: float) -> VehicleState:
     x = rng.standard_normal(12)
     x[3:6] *= 2.0  # angles up to a few rad: both signs of dw
@@ -151,6 +175,7 @@ def test_an_ekf_mission_on_the_oracles_flies_the_same(monkeypatch) -> None:
     monkeypatch.setattr("uuv_mujoco.sensors.imu.increment", increment_python)
     monkeypatch.setattr("navigation.eskf_updates.update_scalar", eskf_gain.update_scalar_python)
     monkeypatch.setattr("navigation.eskf_updates.update_vector3", eskf_gain.update_vector3_python)
+    monkeypatch.setattr("navigation.eskf.assemble_transition", assemble_transition_python)
     oracle = run_mission(sc)
     for key, value in compiled.navigation.items():
         np.testing.assert_allclose(value, oracle.navigation[key], rtol=1e-9, atol=1e-12,
