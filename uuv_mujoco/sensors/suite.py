@@ -137,6 +137,7 @@ class SensorSuite:
             dt = round(ratio) * control_dt
             self.imu = Imu(config.imu.error_model(), dt, gravity, sensor_rng(seed, "imu"), lever)
             self._due["imu"] = _Schedule(dt, control_dt)
+            self._imu_dt = dt
             self._acc = _sensor_slice(model, IMU_ACCELEROMETER)
             self._gyro = _sensor_slice(model, IMU_GYRO)
             acc, gyro = self._acc, self._gyro
@@ -177,9 +178,8 @@ class SensorSuite:
 
     def sample(self, state: VehicleState) -> Measurements:
         """Fire the sensors due at this control step and record what they measured."""
-        t, rec = float(state.t), self._rec
-        imu = dvl = fix = None
-        depth = heading = None
+        t = float(state.t)
+        imu = None
         due = self._imu_due
         if due is not None and t >= due.at:
             due.advance(t)
@@ -191,10 +191,17 @@ class SensorSuite:
                     acc, gyro = (ax, -ay, -az), (gx, -gy, -gz)
                 else:
                     acc, gyro = self._raw(self._acc), self._raw(self._gyro)
-                imu = _new(ImuSample, (dth, dv, self.imu.dt, acc, gyro, dr, rate))
+                imu = _new(ImuSample, (dth, dv, self._imu_dt, acc, gyro, dr, rate))
                 self._imu_rec((t, *dth, *dv, *acc, *gyro, *dr, *rate))
-        if t < self._others_at:  # none of the slower sensors is due
+        if t < self._others_at:  # none of the slower sensors is due: the usual step
             return _new(Measurements, (t, imu, None, None, None, None))
+        return self._sample_aiding(state, t, imu)
+
+    def _sample_aiding(self, state: VehicleState, t: float, imu: ImuSample | None) -> Measurements:
+        """The slower sensors due at this step (kept out of ``sample``'s short path)."""
+        rec = self._rec
+        dvl = fix = None
+        depth = heading = None
         due = self._dvl_due
         if due is not None and t >= due.at:
             due.advance(t)
