@@ -109,7 +109,14 @@ FORBIDDEN = {
     "envs": {"studies", "campaigns", "viewer"},
     # The sensors sample a simulator's truth; they know no scenario file and no mission.
     "sensors": {"scenario", "mission", "studies", "campaigns", "envs", "viewer", "currents"},
+    # Perception senses and replans for the flight; the flight (mission) calls it, not back.
+    "perception": {"mission", "studies", "campaigns", "envs", "viewer", "currents", "export"},
 }
+# The exporters (run.mcap, bags, the live Foxglove server) read finished runs and a live
+# runner's snapshots: nothing that flies or shows a mission imports them (the CLI, the bench do).
+for _name in ("vehicle", "currents", "scenario", "mission", "sensors", "campaigns", "envs"):
+    FORBIDDEN[_name] = FORBIDDEN[_name] | {"export"}
+FORBIDDEN["viewer"] = {"export"}
 
 
 def test_each_subpackage_keeps_its_dependency_rule() -> None:
@@ -121,6 +128,21 @@ def test_each_subpackage_keeps_its_dependency_rule() -> None:
             if other in FORBIDDEN.get(area, set()):
                 bad.append(f"{f.relative_to(ROOT)} ({area}) imports {target} ({other})")
     assert not bad, "\n".join(bad)
+
+
+def test_export_imports_no_study_and_the_viewer_only_in_its_cli() -> None:
+    bad = []
+    for f in _files("uuv_mujoco/export"):
+        # `view --foxglove` wires the viewer's runner to the live server in export/cli.py.
+        allowed = {"viewer"} if f.name == "cli.py" else set()
+        for target in _internal_imports(f):
+            if _area(target) in {"studies", "campaigns", "envs", "viewer"} - allowed:
+                bad.append(f"{f.relative_to(ROOT)} imports {target}")
+    assert not bad, "\n".join(bad)
+    # The export extra's packages are imported nowhere else, so the core runs without them.
+    for f in _files("uuv_mujoco"):
+        if _imports(f) & {"foxglove", "mcap", "rosbags"}:
+            assert f.relative_to(ROOT).as_posix().startswith("uuv_mujoco/export/"), f
 
 
 # The shared top-level modules every area may use; they import no area themselves.
@@ -198,6 +220,17 @@ def test_viser_only_in_the_viewer_and_matplotlib_only_in_plot_modules() -> None:
             assert rel.startswith("uuv_mujoco/campaigns/"), rel
 
 
+def test_warp_only_in_the_warp_modules() -> None:
+    # The gpu extra is optional: warp and mujoco_warp stay in vehicle/warp_*.py, whose entry
+    # points turn a missing extra into a one-line error.
+    allowed = {"uuv_mujoco/vehicle/warp_hydrodynamics.py", "uuv_mujoco/vehicle/warp_batch.py"}
+    for pkg in ("uuv_mujoco", "control", "planning", "navigation"):
+        for f in _files(pkg):
+            if _imports(f) & {"warp", "mujoco_warp"}:
+                assert f.relative_to(ROOT).as_posix() in allowed, f.relative_to(ROOT)
+    assert all({"warp", "mujoco_warp"} & _imports(ROOT / rel) for rel in allowed)
+
+
 def test_modules_stay_small() -> None:
     for pkg in ("uuv_mujoco", "control", "planning", "navigation"):
         for f in _files(pkg):
@@ -258,6 +291,10 @@ def test_models_are_found_after_a_non_editable_install(tmp_path: Path) -> None:
         "mujoco.MjModel.from_xml_path(str(p.scene_xml()))\n"
         "from uuv_mujoco import load_scenario\n"
         "load_scenario(p.scenarios_dir() / 'paper_mission.toml')\n"
+        "from navigation import ins_mechanisation as n\n"
+        "from uuv_mujoco.sensors import imu_increment as i\n"
+        "assert n.KERNEL == i.KERNEL == 'c', (n.KERNEL, i.KERNEL)\n"
+        "assert n.predict.__module__ == 'navigation._ins', n.predict.__module__\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
     # A plain install adds no start-up hook: no .pth file, no top-level module of ours.

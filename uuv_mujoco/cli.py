@@ -115,12 +115,22 @@ def cmd_run(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.stop()
     write_run(out, result, plots=not args.no_plots)
+    mcap_error = None
+    if not args.no_mcap:
+        from .export.cli import write_mcap_after_run
+
+        try:
+            write_mcap_after_run(out, result, args.mcap_rate, args.quiet)
+        except UserInputError as exc:
+            mcap_error = exc  # reported (exit 2) once the rest of the run is written
     if args.html:
         from .viewer import write_html_recording
 
         write_html_recording(result, sc, Path(args.html))
     if not args.quiet:
         _summary(result, out)
+    if mcap_error is not None:
+        raise mcap_error
     return EXIT_OK if result.success else EXIT_FAILED
 
 
@@ -247,7 +257,17 @@ def cmd_tune_flc(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from .studies.bench import full_bench
 
+    devices = list(dict.fromkeys(args.device or ()))
+    if devices:  # the gpu extra, checked before minutes of benchmarking
+        from .vehicle.warp_batch import require_warp
+
+        require_warp(quiet=True)
     figures = full_bench(quick=args.quick)
+    if devices:
+        from .studies.bench_warp import warp_bench
+
+        figures["warp"] = warp_bench(devices, rounds=1 if args.quick else 3,
+                                     min_round_s=0.5 if args.quick else 2.0)  # fmt: skip
     text = json.dumps(figures, indent=2)
     print(text)
     if args.json:
@@ -264,6 +284,12 @@ def cmd_view(args: argparse.Namespace) -> int:
     target = Path(args.target) if args.target else default_scenario()
     if not target.exists():
         raise UserInputError(f"{target}: no such scenario file or run directory")
+    if args.foxglove or args.foxglove_only:
+        from .export.cli import view_with_foxglove
+
+        view_with_foxglove(target, args.host, args.port, args.foxglove_port,
+                           viser=not args.foxglove_only)  # fmt: skip
+        return EXIT_OK
     serve(target, host=args.host, port=args.port)
     return EXIT_OK
 
@@ -291,6 +317,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--controller", choices=("flc", "pd"))
     r.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     r.add_argument("--html", help="also write a self-contained HTML recording")
+    from .export.cli import DEFAULT_MCAP_RATE, rate_type
+
+    r.add_argument("--no-mcap", action="store_true", help="skip run.mcap (for Foxglove)")
+    r.add_argument("--mcap-rate", type=rate_type, default=DEFAULT_MCAP_RATE,
+                   help=f"Hz of run.mcap's per-step topics ({DEFAULT_MCAP_RATE:g})")  # fmt: skip
     common(r)
     r.set_defaults(fn=cmd_run)
 
@@ -332,14 +363,21 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="throughput figures, side by side in one run")
     b.add_argument("--json", help="also write the figures to this file")
     b.add_argument("--quick", action="store_true", help="shorter runs (less precise)")
+    b.add_argument("--device", action="append", choices=("cpu", "cuda"),
+                   help="also MJWarp on this device (repeatable; needs the gpu extra)")  # fmt: skip
     b.set_defaults(fn=cmd_bench)
 
     v = sub.add_parser("view", help="the browser viewer (viser)")
     v.add_argument("target", nargs="?", help="scenario TOML or run directory")
     v.add_argument("--host", default="127.0.0.1")
     v.add_argument("--port", type=int, default=8080)
+    v.add_argument("--foxglove", action="store_true",
+                   help="also serve the mission over Foxglove's WebSocket protocol")  # fmt: skip
+    v.add_argument("--foxglove-port", type=int, default=8765)
+    v.add_argument("--foxglove-only", action="store_true",
+                   help="Foxglove's WebSocket server instead of the viser page")  # fmt: skip
     v.set_defaults(fn=cmd_view)
-    for area in ("campaigns.cli", "envs.cli", "studies.nav_cli"):
+    for area in ("campaigns.cli", "envs.cli", "studies.nav_cli", "export.cli"):
         _add_area_commands(sub, area)
     return p
 

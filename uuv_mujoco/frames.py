@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 # Joint axes of the 5-DOF set-up, in MuJoCo coordinates (world for slides, body for pitch).
 SLIDE_AXES_MJ = {"north": (1.0, 0.0, 0.0), "east": (0.0, -1.0, 0.0), "down": (0.0, 0.0, -1.0)}
@@ -135,3 +136,58 @@ def ned_to_figure(points: np.ndarray) -> np.ndarray:
     out = np.array(points, dtype=float, copy=True)
     out[..., 2] *= -1.0
     return out
+
+
+# ---- ENU/FLU: ROS (REP 103/105) and Foxglove ------------------------------------------------
+# World ENU (x east, y north, z up) from NED swaps x and y and negates z: the matrix A below, a
+# half turn about the north-east diagonal. Body FLU from FRD negates y and z: B = T. Both are
+# their own inverses, so an attitude R_nb becomes A R_nb B (FLU body -> ENU world).
+_A_ENU = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+_Q_A_ENU = np.array([0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0])  # (w, x, y, z) of A
+_Q_B_FLU = np.array([0.0, 1.0, 0.0, 0.0])  # (w, x, y, z) of T, a half turn about x
+
+
+def ned_to_enu(vec: np.ndarray) -> np.ndarray:
+    """NED vector(s), shape (..., 3), to ENU: (east, north, up)."""
+    v = np.asarray(vec, dtype=float)
+    out = v[..., [1, 0, 2]].copy()
+    out[..., 2] *= -1.0
+    return out
+
+
+enu_to_ned = ned_to_enu  # A is its own inverse.
+
+
+def frd_to_flu(vec: np.ndarray) -> np.ndarray:
+    """Body FRD vector(s), shape (..., 3), to FLU (forward, left, up): ROS's base_link."""
+    return ned_to_mj(vec)
+
+
+def rotation_enu_flu_from_ned(R_nb: np.ndarray) -> np.ndarray:
+    """R (body FLU -> world ENU) of a body whose NED attitude is R_nb (FRD -> NED)."""
+    return _A_ENU @ np.asarray(R_nb, dtype=float) @ _T
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton products of (..., 4) quaternions (w, x, y, z), broadcast."""
+    aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=float), -1, 0)
+    bw, bx, by, bz = np.moveaxis(np.asarray(b, dtype=float), -1, 0)
+    return np.stack(
+        [aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
+         aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw],
+        axis=-1,
+    )  # fmt: skip
+
+
+def quat_enu_flu_from_euler(phi: ArrayLike, theta: ArrayLike, psi: ArrayLike) -> np.ndarray:
+    """(w, x, y, z), w >= 0, of the FLU body in the ENU world from Fossen's NED Euler angles;
+    vectorised (arrays of angles give shape (N, 4)). NED heading 90 deg (east) is ENU yaw 0."""
+    hf, ht, hp = (np.asarray(a, dtype=float) / 2.0 for a in (phi, theta, psi))
+    cf, sf, ct, st, cp, sp = np.cos(hf), np.sin(hf), np.cos(ht), np.sin(ht), np.cos(hp), np.sin(hp)
+    q_nb = np.stack(  # q_z(psi) q_y(theta) q_x(phi): Fossen's ZYX
+        [cf * ct * cp + sf * st * sp, sf * ct * cp - cf * st * sp,
+         cf * st * cp + sf * ct * sp, cf * ct * sp - sf * st * cp],
+        axis=-1,
+    )  # fmt: skip
+    q = _quat_mul(_quat_mul(_Q_A_ENU, q_nb), _Q_B_FLU)
+    return np.where(q[..., :1] < 0, -q, q)

@@ -21,7 +21,7 @@ RUN_FILES = frozenset({
     RUN_MARKER, "trajectory.csv", "trajectory.npz", "plan.json", "metrics.json", "events.json",
     "scene.xml", "scenario.toml", "table.md", "MUJOCO_LOG.TXT", "runs.csv", "runs.parquet",
     "summary.md", "trials.csv", "best_params.json", "best_params.toml", "campaign.toml",
-    "input.toml", "sensors.npz", "navigation.npz",
+    "input.toml", "sensors.npz", "navigation.npz", "run.mcap",
 })  # fmt: skip
 RUN_DIRS = frozenset({"plots", "assets", "runs", "results"})
 RUN_PATTERNS = ("trajectory_*.csv", "*.png", ".*.tmp")

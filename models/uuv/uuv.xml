@@ -68,6 +68,8 @@
            the hull's; the DVL on the underside, a little forward, inside the hull. -->
       <site name="imu" pos="0 0 0"/>
       <site name="dvl" pos="0.45 0 -0.15"/>
+      <!-- The forward-looking sonar (uuv_mujoco.perception.sonar): in the nose, looking ahead. -->
+      <site name="sonar" pos="0.9 0 0"/>
       <camera name="chase" mode="trackcom" pos="-6 0 1.5" xyaxes="0 -1 0 0.24 0 1"/>
     </body>
   </worldbody>

@@ -7,16 +7,19 @@ one control period. It stops at the final waypoint, at the time limit, or on div
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
 
 import numpy as np
 
-from planning import PlanStatus
+from planning import PlanStatus, path_length
 
 from ..currents import ConstantCurrent
 from ..errors import UserInputError
+from ..perception.config import PerceptionConfig
+from ..perception.replanning import PerceptionLoop
 from ..scenario import Scenario
 from ..scenario.scene import compose_spec
 from ..vehicle.model import hull_bounding_radius
@@ -52,19 +55,39 @@ def run_mission(
         return MissionResult(scenario, seed, plan, None, [], m)
     flight = Flight(scenario, plan)
     events = flight.fly(progress)
+    if flight.perception is not None:  # the route flown, replans and all
+        plan = flight.flown_plan()
     m = metrics.mission_metrics(
         scenario, plan, flight.log, events, flight.ctrl_limits, flight.clearance_radius
     )
+    if flight.perception is not None:
+        m |= _perception_metrics(flight, scenario, m)
     nav = flight.nav
     if nav is not None and nav.source != "truth":
         d = flight.log.data
         m["navigation"] = nav.metrics(d[:, [INDEX["x"], INDEX["y"], INDEX["z"]]])
     m["wall_time_s"] = time.perf_counter() - wall0
     result = MissionResult(scenario, seed, plan, flight.log, events, m, flight.geom_names)
+    if flight.perception is not None:
+        result.perception_map = flight.perception.grid.to_npz_fields()
     if nav is not None:
         result.sensors = nav.suite.records()
         result.navigation = nav.log if nav.source != "truth" else None
     return result
+
+
+def _perception_metrics(flight: Flight, scenario: Scenario, m: dict) -> dict:
+    """The ``perception`` block, and the verdict of a flight that found no path."""
+    assert flight.perception is not None
+    out: dict = {"perception": flight.perception.metrics()}
+    if flight.outcome == "no_path":
+        out |= {"success": False, "failure": "no path after replanning", "ending": "no_path"}
+    # The same scenario and seed with the whole field known: the length it flies.
+    known = run_mission(dataclasses.replace(scenario, perception=PerceptionConfig()))
+    flown = known.metrics.get("path_length_flown")
+    if known.success and flown and out.get("success", m["success"]):
+        out["perception"]["path_length_ratio_to_known"] = m["path_length_flown"] / flown
+    return out
 
 
 class Flight:
@@ -104,6 +127,7 @@ class Flight:
 
     def reset(self) -> None:
         sc = self.scenario
+        self.waypoints = np.asarray(self.plan.waypoints[1:], dtype=float)  # replans change it
         init = sc.vehicle.initial
         start = np.asarray(sc.initial_position(), dtype=float)
         psi = init.psi
@@ -136,6 +160,10 @@ class Flight:
         self.finished = False
         self.outcome: str | None = None
         self._contact_pairs: set[tuple[int, int]] = set()
+        # With [perception] map = "unknown" | "partial": the sonar, the map and replanning.
+        self._wp_offset = 0  # waypoints reached before the route now flown
+        self._no_path = False
+        self.perception = PerceptionLoop(sc, self.sim) if sc.perception.active else None
 
     def step(self) -> bool:
         """One control step; False once the flight has ended (its last state logged too)."""
@@ -155,15 +183,20 @@ class Flight:
             d2 = (s.x - wx) * (s.x - wx) + (s.y - wy) * (s.y - wy) + (s.z - wz) * (s.z - wz)
             if d2 < self._miss2:
                 self._miss2 = d2
+        if self.perception is not None and inside and self.perception.due(self.log.n):
+            self._perceive(s, e)
         cmd = self.guidance.update((e.x, e.y, e.z))
+        wi = cmd.waypoint_index + self._wp_offset
         ending = None
         if not inside:
             ending = "left_workspace"
         else:
-            if cmd.waypoint_index > self.reached or cmd.done:
-                self._passed(s, len(self.waypoints) if cmd.done else cmd.waypoint_index)
+            if wi > self.reached or cmd.done:
+                self._passed(s, len(self.waypoints) if cmd.done else wi)
             if cmd.done:
                 ending = "done"
+            elif self._no_path:
+                ending = "no_path"
             elif self.log.n >= self.n_max:
                 ending = "time_limit"
         if ending is None and not self._steady:  # the water the hull meets now
@@ -179,7 +212,7 @@ class Flight:
         tau1 = self.surge.update(e.u, dt)
         self.log.append(
             (s.t, s.x, s.y, s.z, s.theta, s.psi, s.u, s.v, s.w, s.q, s.r, tau1, tau5, tau6,
-             s.phi, s.p, cmd.psi_d, cmd.theta_d, cmd.waypoint_index, cmd.cross_track_error,
+             s.phi, s.p, cmd.psi_d, cmd.theta_d, wi, cmd.cross_track_error,
              cmd.cross_track_horizontal, cmd.cross_track_vertical, cn, ce, cd)
         )  # fmt: skip
         if ending == "left_workspace":
@@ -194,6 +227,32 @@ class Flight:
         if sim.substep_contacts:
             self._record_contacts(sim.substep_contacts)
         return True
+
+    def _perceive(self, s: VehicleState, e: VehicleState) -> None:
+        """A sonar ping; a blocked route is replanned (perception/replanning.py)."""
+        assert self.perception is not None
+        d = self.perception.update(s.t, s, e, self.waypoints[self.reached :])
+        if d is None:
+            return
+        self.events.append(MissionEvent(s.t, "replan", d.detail))
+        if d.kind == "fail":
+            self._no_path = True
+        elif d.kind == "hover":  # stop and look again at the next ping
+            self.surge.u_d = 0.0
+        else:
+            assert d.waypoints is not None
+            self.surge.u_d = self.scenario.surge.cruise_speed
+            self._wp_offset = self.reached
+            self.waypoints = np.vstack([self.waypoints[: self.reached], d.waypoints])
+            self._wps = [tuple(map(float, w)) for w in self.waypoints]
+            here = np.array([e.x, e.y, e.z])
+            self._miss2 = math.dist((s.x, s.y, s.z), self._wps[self.reached]) ** 2
+            self.guidance = self.scenario.guidance.build(d.waypoints, here, self.dt)
+
+    def flown_plan(self) -> RoutePlan:
+        """The plan with the route as flown: the waypoints of every replan, in order."""
+        wps = np.vstack([self.plan.waypoints[:1], self.waypoints])
+        return dataclasses.replace(self.plan, waypoints=wps, cost=path_length(wps))
 
     def _passed(self, s: VehicleState, new_index: int) -> None:
         """Waypoints reached..new_index-1 were switched past at this step."""

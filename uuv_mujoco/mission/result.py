@@ -30,6 +30,8 @@ class MissionResult:
     # With sensors: their raw records (sensors.npz) and the estimate (navigation.npz).
     sensors: dict[str, Any] | None = None
     navigation: dict[str, Any] | None = None
+    # With [perception]: the occupancy map at the end (map.npz).
+    perception_map: dict[str, Any] | None = None
 
     @property
     def success(self) -> bool:

@@ -77,7 +77,7 @@ def plan_route(scenario: Scenario, seed: int | None = None) -> RoutePlan:
             "fixed",
             seed,
         )
-    problem = sc.planning_problem()
+    problem = sc.planning_problem(obstacles=sc.known_obstacles())  # [perception] map
     p = sc.planner
     planner = p.build()
     rng = np.random.default_rng(seed)

@@ -73,6 +73,9 @@ def write_run(out: Path, result: MissionResult, plots: bool = True) -> list[Path
     if result.navigation is not None:
         write_npz(out / "navigation.npz", **result.navigation)
         written.append(out / "navigation.npz")
+    if result.perception_map is not None:
+        write_npz(out / "map.npz", **result.perception_map)
+        written.append(out / "map.npz")
     events = [{"time": e.time, "kind": e.kind, **e.detail} for e in result.events]
     write_json(out / "events.json", events)
     write_json(

@@ -27,6 +27,8 @@ from pydantic import ValidationError
 from control import FuzzyController, PDController
 
 from ..currents import CurrentError, CurrentModel, build_current
+from ..perception.config import PerceptionConfig
+from ..perception.schema import perception_config_from_file
 from ..vehicle.model import load_spec, read_params_from_spec
 from . import obstacles as obs
 from . import settings as st
@@ -169,6 +171,7 @@ def _resolve(
         base_dir=base_dir,
         warnings=tuple(found_warnings),
         **_navigation(f, ws),
+        perception=_perception(f),
     )
     _check_vehicle(scenario)
     _check_states(scenario, f)
@@ -223,6 +226,18 @@ def _navigation(f: ScenarioFile, ws: st.Workspace) -> dict[str, Any]:
             math.radians(sd.heading_deg),
         ),
     }
+
+
+def _perception(f: ScenarioFile) -> PerceptionConfig:
+    """``[perception]``; the config's own checks name the field (``perception.resolution``)."""
+    try:
+        config = perception_config_from_file(f.perception)
+    except ValueError as exc:
+        loc, _, message = str(exc).partition(": ")
+        raise FieldError(loc, message) from None
+    if config.active and f.route.waypoints is not None:
+        raise FieldError("perception.map", f'"{config.map}" needs a planned route (start, goal)')
+    return config
 
 
 def _check_planner(algorithm: str) -> None:

@@ -59,6 +59,7 @@ class Obstacle:
     watertight: bool = True
     digest: str = field(default="")  # mesh content hash (local vertices + faces)
     convex_threshold: float = 0.05  # coacd threshold for MuJoCo's convex parts
+    charted: bool = True  # on the chart: the planner is told of it under map = "partial"
 
     @property
     def bounding_radius(self) -> float:
@@ -197,6 +198,7 @@ def _mesh_obstacle(
         watertight=watertight,
         digest=digest,
         convex_threshold=float(spec.convex_threshold),
+        charted=spec.charted,
     )
 
 
@@ -214,6 +216,7 @@ def resolve_obstacle(
         position=_frozen(spec.position),
         rotation=_frozen(R),
         source=loc,
+        charted=spec.charted,
     )
     if spec.type == "sphere":
         return Obstacle(**common, radius=float(spec.radius))  # type: ignore[arg-type]

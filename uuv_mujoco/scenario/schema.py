@@ -13,6 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..currents.base import MAX_SPEED
 from ..currents.config import ConstantCurrentFile, CurrentFile
+from ..perception.schema import PerceptionFile
 from .navigation_schema import NavigationFile, SensorsFile
 
 # Coordinates and sizes are bounded, so no workspace overflows float arithmetic or MuJoCo.
@@ -127,6 +128,8 @@ class _ObstacleBase(_Model):
     name: Name | None = None
     position: Vec3
     orientation_deg: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # false: on no chart, so with [perception] map = "partial" the planner is not told of it.
+    charted: bool = True
 
 
 class SphereFile(_ObstacleBase):
@@ -318,3 +321,4 @@ class ScenarioFile(_Model):
     mission: MissionFile = Field(default_factory=MissionFile)
     sensors: SensorsFile | None = None
     navigation: NavigationFile = Field(default_factory=NavigationFile)
+    perception: PerceptionFile = Field(default_factory=PerceptionFile)

@@ -21,6 +21,7 @@ from planning import PlanningProblem
 from planning.resolve import SolvesProblems, resolve_planner
 
 from ..currents import ConstantCurrent, CurrentModel, GriddedCurrent, ProfileCurrent
+from ..perception.config import PerceptionConfig
 from ..sensors.config import SensorsConfig
 from ..vehicle.model import VehicleConfig
 from . import obstacles as obs
@@ -226,6 +227,7 @@ class Scenario:
     sensors: SensorsConfig | None = None
     sensors_seed: int = 0
     navigation: NavigationSettings = field(default_factory=NavigationSettings)
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)  # [perception]
     document: Mapping[str, Any] | None = field(default=None, repr=False)
     rebuild: Callable[[Mapping[str, Any]], Scenario] | None = field(default=None, repr=False)
 
@@ -300,7 +302,16 @@ class Scenario:
         p = self.vehicle.initial.position
         return p if p is not None else self.route.start
 
-    def planning_problem(self, clearance: float | None = None) -> PlanningProblem:
+    def known_obstacles(self) -> tuple[obs.Obstacle, ...]:
+        """The obstacles the planner is told of before the start ([perception] map)."""
+        mode = self.perception.map
+        if mode == "known":
+            return self.obstacles
+        return tuple(o for o in self.obstacles if mode == "partial" and o.charted)
+
+    def planning_problem(
+        self, clearance: float | None = None, obstacles: tuple[obs.Obstacle, ...] | None = None
+    ) -> PlanningProblem:
         """The planner's problem: route start -> goal among the obstacles, in the workspace.
 
         The surface and the seabed are kept ``vehicle_radius`` away like an obstacle is: the
@@ -312,7 +323,7 @@ class Scenario:
         bmin = np.array([self.workspace.bounds_min[0], self.workspace.bounds_min[1], lo])
         bmax = np.array([self.workspace.bounds_max[0], self.workspace.bounds_max[1], hi])
         return obs.planning_problem(
-            self.obstacles,
+            self.obstacles if obstacles is None else obstacles,
             self.route.start,
             self.route.goal,
             bmin,

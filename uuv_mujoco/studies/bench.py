@@ -41,13 +41,23 @@ def mission_bench(rounds: int = 3) -> dict[str, float]:
     rates = side_by_side({"bare": bare, "mission": fly}, rounds)
     flight.sim.close()
     scaling = _long_mission_scaling(sc, plan)
-    walls = []
+    walls, with_mcap = [], []
+    write_mcap = _mcap_writer()
     for _ in range(2 * rounds - 1):  # the median of an odd count, more than the rounds
         with tempfile.TemporaryDirectory() as out:
             t0 = time.perf_counter()
-            write_run(Path(out), run_mission(load_scenario(default_scenario())), plots=False)
+            result = run_mission(load_scenario(default_scenario()))
+            write_run(Path(out), result, plots=False)
             walls.append(time.perf_counter() - t0)
+            if write_mcap is not None:  # run.mcap, as `uuv-sim run` writes it after the rest
+                write_mcap(Path(out), result)
+                with_mcap.append(time.perf_counter() - t0)
     wall = statistics.median(walls)
+    mcap = {}
+    if with_mcap:  # the same runs with and without the MCAP (written from the logged arrays)
+        extra = [w - v for w, v in zip(with_mcap, walls, strict=True)]
+        mcap = {"mcap_write_ratio": statistics.median(with_mcap) / wall,
+                "mcap_write_s": statistics.median(extra)}  # fmt: skip
     return {
         "mission_steps_per_s": rates["mission"] / flight.dt,
         "mission_realtime_factor": rates["mission"],
@@ -56,8 +66,20 @@ def mission_bench(rounds: int = 3) -> dict[str, float]:
         "paper_mission_wall_s": wall,
         "paper_mission_wall_s_min": min(walls),
         "paper_mission_sim_s": steps[0] * flight.dt,
+        **mcap,
         **scaling,
     }
+
+
+def _mcap_writer() -> Callable[[Path, object], object] | None:
+    """run.mcap's writer, or None without the export extra (then no mcap_write_ratio)."""
+    from ..export import foxglove_available
+
+    if not foxglove_available():
+        return None
+    from ..export.mcap_writer import write_run_mcap
+
+    return write_run_mcap  # type: ignore[return-value]
 
 
 def ekf_bench(rounds: int = 3) -> dict[str, float]:
