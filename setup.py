@@ -27,9 +27,11 @@ class BuildPlugin(build_ext):
     the kernels are ordinary extension modules."""
 
     def get_ext_filename(self, fullname: str) -> str:
-        if fullname != PLUGIN:
-            return super().get_ext_filename(fullname)
+        # distutils passes the last component of the name only (get_ext_fullpath), others the
+        # full name: compare the last component.
         *package, name = fullname.split(".")
+        if name != PLUGIN.rsplit(".", 1)[1]:
+            return super().get_ext_filename(fullname)
         return str(Path(*package, name + ".so"))
 
     def get_export_symbols(self, ext: Extension) -> list[str]:
