@@ -78,7 +78,8 @@ static void mul9(const double *r, const double *e, double *out) {
 }
 
 /* predict(p, v, R, bg, ba, delta_theta, delta_v, delta_r or None, dt, gdt, hist)
- *   -> (p', v', R', delta_theta corrected); appends R (9) and a = R dv (3) to the list hist. */
+ *   -> (p', v', R', delta_theta corrected, R'^T v', Euler of R'); appends R (9) and a = R dv
+ *   (3) to the list hist. */
 static PyObject *predict(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
   (void)self;
   if (nargs != 11) {
@@ -126,11 +127,17 @@ static PyObject *predict(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     }
     Py_DECREF(f);
   }
-  PyObject *out = PyTuple_New(4);
+  /* The estimate a control loop reads (ErrorStateEKF.navigation_state): R'^T v', ZYX Euler. */
+  double body[3] = {Rn[0] * w[0] + Rn[3] * w[1] + Rn[6] * w[2],
+                    Rn[1] * w[0] + Rn[4] * w[1] + Rn[7] * w[2],
+                    Rn[2] * w[0] + Rn[5] * w[1] + Rn[8] * w[2]};
+  double euler[3] = {atan2(Rn[7], Rn[8]), -asin(fmax(-1.0, fmin(1.0, Rn[6]))),
+                     atan2(Rn[3], Rn[0])};
+  PyObject *out = PyTuple_New(6);
   if (out == NULL) return NULL;
-  const double *parts[4] = {pn, w, Rn, dth};
-  const Py_ssize_t sizes[4] = {3, 3, 9, 3};
-  for (int i = 0; i < 4; i++) {
+  const double *parts[6] = {pn, w, Rn, dth, body, euler};
+  const Py_ssize_t sizes[6] = {3, 3, 9, 3, 3, 3};
+  for (int i = 0; i < 6; i++) {
     PyObject *t = float_tuple(parts[i], sizes[i]);
     if (t == NULL) {
       Py_DECREF(out);

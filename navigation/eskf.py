@@ -138,6 +138,8 @@ class ErrorStateEKF(_MeasurementUpdates):
         self._every12 = 12 * self._every
         self.imu = imu
         self._dth = (0.0, 0.0, 0.0)  # last bias-corrected gyro increment (body), for the DVL
+        # (body velocity, Euler angles) of the nominal state, from predict; None once stale.
+        self._nav: tuple[tuple[float, ...], tuple[float, ...]] | None = None
         self._last_nis = math.nan
         self._steps = 0
         self._dt = math.nan
@@ -202,7 +204,11 @@ class ErrorStateEKF(_MeasurementUpdates):
 
     def navigation_state(self) -> tuple[tuple[float, ...], ...]:
         """(position, velocity_body, euler, gyro_bias, accel_bias) as tuples of floats: the
-        estimate a control loop reads every step, without arrays (cheap; no propagation)."""
+        estimate a control loop reads every step, without arrays (cheap; no propagation): the
+        body velocity and angles ``predict`` computed, unless an update moved the state since."""
+        nav = self._nav
+        if nav is not None:
+            return self._p, nav[0], nav[1], self._bg, self._ba
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._R
         vx, vy, vz = self._v
         body = (r00 * vx + r10 * vy + r20 * vz, r01 * vx + r11 * vy + r21 * vz,
@@ -271,7 +277,7 @@ class ErrorStateEKF(_MeasurementUpdates):
         if dt != self._dt:
             self._set_dt(dt)
         hist = self._hist  # any sequences of 3 floats (the simulator's IMU gives tuples)
-        self._p, self._v, R, self._dth = _predict(
+        self._p, self._v, R, self._dth, body, euler = _predict(
             self._p, self._v, self._R, self._bg, self._ba, delta_theta, delta_v, delta_r,
             self._dt, self._gdt, hist,
         )  # fmt: skip
@@ -279,6 +285,9 @@ class ErrorStateEKF(_MeasurementUpdates):
         if self._steps % _ORTHO_EVERY == 0:
             R = _orthonormalised(R)
             self._sym_due = True
+            self._nav = None
+        else:
+            self._nav = (body, euler)
         self._R = R
         if len(hist) >= self._every12:
             self._propagate()
@@ -313,6 +322,7 @@ class ErrorStateEKF(_MeasurementUpdates):
     def _set_nominal(self, position: object, velocity_ned: object, rotation: object) -> None:
         """Overwrite the nominal p, v, R (tests); pending covariance steps are applied first."""
         self._settle()
+        self._nav = None
         self._p = _vec3("position", position)
         self._v = _vec3("velocity_ned", velocity_ned)
         self._R = tuple(_rotation("rotation", rotation).ravel().tolist())

@@ -38,6 +38,7 @@ class _MeasurementUpdates:
         ``dx`` is in the frame of the stored P (before the pending reset Gp): its attitude part
         is rotated by Gp here (the other parts are untouched by Gf)."""
         p, v, ba, bg = self._p, self._v, self._ba, self._bg
+        self._nav = None  # navigation_state's cache: the state moves
         self._p = (p[0] + dx[0], p[1] + dx[1], p[2] + dx[2])
         self._v = (v[0] + dx[3], v[1] + dx[4], v[2] + dx[5])
         tx, ty, tz = dx[6], dx[7], dx[8]

@@ -6,7 +6,7 @@ two agree to the bit; ``KERNEL`` says which one ``predict`` is ("c", or "python"
 extension is not built, e.g. a source tree without ``pip install``).
 
     predict(p, v, R, bg, ba, delta_theta, delta_v, delta_r | None, dt, g dt, hist)
-        -> (p', v', R', delta_theta - bg dt)
+        -> (p', v', R', delta_theta - bg dt, R'^T v', (roll, pitch, yaw) of R')
 
 with R' = R Exp(delta_theta - bg dt), v' = v + R (delta_v - ba dt) + g_n dt, p' by the
 scrolling increment delta_r (or the trapezoid without it); it appends R (9 floats) and the
@@ -15,6 +15,7 @@ nav-frame increment a = R (delta_v - ba dt) (3) to the list ``hist`` (the covari
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from navigation.mat9 import _exp9, _mul9
@@ -53,7 +54,12 @@ def predict_python(
         )
     hist += R  # R_i, the rotation at the start of this sample
     hist += (ax, ay, az)
-    return pn, (wx, wy, wz), _mul9(tuple(R), _exp9(x, y, z)), (x, y, z)
+    Rn = _mul9(tuple(R), _exp9(x, y, z))
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = Rn
+    body = (r00 * wx + r10 * wy + r20 * wz, r01 * wx + r11 * wy + r21 * wz,
+            r02 * wx + r12 * wy + r22 * wz)  # fmt: skip
+    euler = (math.atan2(r21, r22), -math.asin(max(-1.0, min(1.0, r20))), math.atan2(r10, r00))
+    return pn, (wx, wy, wz), Rn, (x, y, z), body, euler
 
 
 try:

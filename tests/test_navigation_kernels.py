@@ -55,6 +55,23 @@ def test_predict_kernel_equals_its_oracle_to_the_bit(with_dr: bool) -> None:
         assert h_c == h_py and len(h_c) == 12
 
 
+def test_the_cached_navigation_state_equals_the_state_recomputed() -> None:
+    # predict hands navigation_state its body velocity and angles; an update invalidates them.
+    from navigation import ErrorStateEKF, initial_covariance
+
+    imu = ImuErrorModel.tactical()
+    f = ErrorStateEKF(np.zeros(3), np.array([1.0, 0.1, 0.0]), np.eye(3),
+                      initial_covariance(0.2, 0.05, 0.01, 0.03, imu), imu, 9.8)  # fmt: skip
+    rng = np.random.default_rng(4)
+    for k in range(200):
+        f.predict(tuple((1e-3 * rng.standard_normal(3)).tolist()), (0.01, 0.0, 0.098), 0.01)
+        if k % 7 == 0:
+            f.update_depth(f.position[2] + 0.05, 0.01)
+        cached = f.navigation_state()
+        f._nav = None
+        assert cached == f.navigation_state()
+
+
 def test_predict_kernel_names_a_bad_input() -> None:
     z3, z9 = (0.0,) * 3, (0.0,) * 9
     with pytest.raises(ValueError, match="rotation"):
