@@ -204,9 +204,7 @@ class Flight:
             self._water = (float(v[0]), float(v[1]), float(v[2]))
             sim.set_current(self._water)
         cn, ce, cd = self._water
-        ct = math.cos(s.theta)
-        if e is not s:
-            ct = math.cos(e.theta)
+        ct = math.cos(e.theta)  # e is s on the truth
         tau6 = self.yaw_ctrl(cmd.psi_d - e.psi, -e.r / ct)
         tau5 = self.pitch_ctrl(cmd.theta_d - e.theta, -e.q)
         tau1 = self.surge.update(e.u, dt)
