@@ -42,13 +42,30 @@ setup(
     ext_modules=[
         Extension(
             PLUGIN,
-            sources=["uuv_mujoco/vehicle/plugin/hydrodynamics.c"],
+            sources=[
+                "uuv_mujoco/vehicle/plugin/hydrodynamics.c",
+                "uuv_mujoco/vehicle/plugin/fossen.c",
+                "uuv_mujoco/vehicle/plugin/fossen_forces.c",
+                "uuv_mujoco/vehicle/plugin/servo.c",
+            ],
+            depends=["uuv_mujoco/vehicle/plugin/fossen.h"],
             include_dirs=[str(MUJOCO / "include")],
             library_dirs=[str(MUJOCO)],
             # Installed: site-packages/uuv_mujoco/vehicle/plugin/ beside site-packages/mujoco/.
             runtime_library_dirs=["$ORIGIN/../../../mujoco"],
             extra_compile_args=["-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra"],
             extra_link_args=[f"-l:{LIBMUJOCO}", "-lm"],
+        ),
+        # Many vehicles' mj_step on a thread pool: a CPython extension linked like the plugin.
+        Extension(
+            "uuv_mujoco.vehicle._batch_step",
+            sources=["uuv_mujoco/vehicle/_batch_step.c"],
+            include_dirs=[str(MUJOCO / "include")],
+            library_dirs=[str(MUJOCO)],
+            # Installed: site-packages/uuv_mujoco/vehicle/ beside site-packages/mujoco/.
+            runtime_library_dirs=["$ORIGIN/../../mujoco"],
+            extra_compile_args=[*KERNEL_ARGS, "-pthread"],
+            extra_link_args=[f"-l:{LIBMUJOCO}", "-pthread"],
         ),
         Extension("navigation._ins", sources=["navigation/_ins.c"], extra_compile_args=KERNEL_ARGS),
         Extension(

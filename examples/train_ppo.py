@@ -57,7 +57,7 @@ def mean_return(model, episodes: int) -> tuple[float, float]:
     )
 
 
-def plot(out: Path, curve: list[dict], flc: float, rnd: float) -> Path:
+def plot(out: Path, curve: list[dict], flc: float, rnd: float, title: str = "") -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,7 +70,7 @@ def plot(out: Path, curve: list[dict], flc: float, rnd: float) -> Path:
     ax.axhline(rnd, color="tab:red", ls=":", label=f"random policy ({rnd:.1f})")
     ax.set_xlabel("training timesteps (env steps, 0.1 s each)")
     ax.set_ylabel("mean episode return")
-    ax.set_title(f"PPO on {ENV_ID}")
+    ax.set_title(title or f"PPO on {ENV_ID}")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
     fig.tight_layout()

@@ -19,7 +19,12 @@ from uuv_mujoco.mission import run_mission
 from uuv_mujoco.paths import default_scenario
 from uuv_mujoco.scenario import load_scenario
 from uuv_mujoco.sensors import imu_increment
-from uuv_mujoco.sensors.imu_increment import increment_python
+from uuv_mujoco.sensors.imu_increment import (
+    RECORD_ROW,
+    RECORD_WIDTH,
+    increment_python,
+    increment_record_python,
+)
 from uuv_mujoco.vehicle.simulator import VehicleState
 
 
@@ -174,6 +179,41 @@ def test_imu_increment_kernel_equals_its_oracle_to_the_bit(lever) -> None:
         assert (out_c is None) == (k == 0)
 
 
+@pytest.mark.parametrize("addresses", [(0, 3), (5, 1), (-1, 2), (-1, -1)])
+def test_imu_increment_record_kernel_equals_its_oracle_to_the_bit(addresses) -> None:
+    rng = np.random.default_rng(8)
+    acc, gyro = addresses
+    lever = (0.3, -0.05, 0.1)
+    s0 = _state(rng, 0.0)
+    prev_c = prev_py = increment_python(s0, None, lever, None, 0.098, 0.01)[0]
+    rows = 40
+    rec_c, rec_py = bytearray(RECORD_ROW.size * rows), bytearray(RECORD_ROW.size * rows)
+    for k in range(rows):
+        s = _state(rng, 0.01 * (k + 1))
+        err = tuple(rng.standard_normal(6).tolist())
+        sensordata = rng.standard_normal(9)
+        args = (lever, err, 0.098, 0.01, sensordata, acc, gyro)
+        prev_c, out_c = imu_increment.increment_record(s, prev_c, *args, rec_c, k)
+        prev_py, out_py = increment_record_python(s, prev_py, *args, rec_py, k)
+        assert (prev_c, out_c) == (prev_py, out_py)
+        # The record: the time, the increments, the raw sensors in FRD (NaN where absent).
+        row = np.frombuffer(rec_c, dtype=float)[RECORD_WIDTH * k : RECORD_WIDTH * (k + 1)]
+        expected_raw = [
+            [math.nan] * 3 if i < 0 else [sensordata[i], -sensordata[i + 1], -sensordata[i + 2]]
+            for i in (acc, gyro)
+        ]
+        np.testing.assert_array_equal(
+            row, [s.t, *out_py[0], *out_py[1], *expected_raw[0], *expected_raw[1], *out_py[2],
+                  *out_py[3]]
+        )  # fmt: skip
+    assert bytes(rec_c) == bytes(rec_py)
+    with pytest.raises(IndexError):
+        imu_increment.increment_record(s, prev_c, *args, rec_c, rows)  # past the buffer's end
+    with pytest.raises(IndexError):  # sensordata too short for the address
+        imu_increment.increment_record(s, prev_c, lever, err, 0.098, 0.01, np.zeros(4), 2, -1,
+                                       rec_c, 0)  # fmt: skip
+
+
 def test_imu_increment_takes_numpy_scalars() -> None:
     s = VehicleState(*np.linspace(0.1, 1.3, 13))  # a 6-DOF state's numpy floats
     prev = increment_python(s, None, None, None, 0.098, 0.01)[0]
@@ -190,6 +230,7 @@ def test_an_ekf_mission_on_the_oracles_flies_the_same(monkeypatch) -> None:
     compiled = run_mission(sc)
     monkeypatch.setattr("navigation.eskf._predict", predict_python)
     monkeypatch.setattr("uuv_mujoco.sensors.imu.increment", increment_python)
+    monkeypatch.setattr("uuv_mujoco.sensors.imu.increment_record", increment_record_python)
     monkeypatch.setattr("navigation.eskf_updates.update_scalar", eskf_gain.update_scalar_python)
     monkeypatch.setattr("navigation.eskf_updates.update_vector3", eskf_gain.update_vector3_python)
     monkeypatch.setattr("navigation.eskf.assemble_transition", assemble_transition_python)

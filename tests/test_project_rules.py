@@ -295,6 +295,11 @@ def test_models_are_found_after_a_non_editable_install(tmp_path: Path) -> None:
         "from uuv_mujoco.sensors import imu_increment as i\n"
         "assert n.KERNEL == i.KERNEL == 'c', (n.KERNEL, i.KERNEL)\n"
         "assert n.predict.__module__ == 'navigation._ins', n.predict.__module__\n"
+        "from uuv_mujoco.vehicle import Simulator\n"
+        "from uuv_mujoco.vehicle.batch import BatchSimulator\n"
+        "b = BatchSimulator([Simulator(), Simulator()], nthread=2)\n"
+        "b.step([[10.0, 0.0, 0.0]] * 2)\n"
+        "assert b.states()[0, 0] > 0.0\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=tmp_path)
     # A plain install adds no start-up hook: no .pth file, no top-level module of ours.

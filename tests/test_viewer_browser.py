@@ -305,6 +305,60 @@ def test_replay_of_an_ekf_run_shows_the_navigation_estimate(
         app.stop()
 
 
+def test_a_perception_mission_shows_the_sonar_and_the_map(other_browser: Browser) -> None:
+    from test_viewer_perception import DOC, SCENARIOS
+
+    from uuv_mujoco.scenario.loader import scenario_from_dict
+    from uuv_mujoco.viewer.perception_nodes import PERCEPTION_LABEL
+
+    app = ViewerApp(scenario_from_dict(DOC, base_dir=SCENARIOS), port=free_port(), speed=20.0)
+    try:
+        nodes = app.perception_nodes
+        assert nodes is not None
+        # The scene-node names the page receives (the messages the websocket worker passes).
+        names_script = COUNT_SCRIPT.replace(
+            "window.__uuv.batches.push(now);",
+            "window.__uuv.batches.push(now); d.messages.forEach((m) => m && m.name &&"
+            " m.name.startsWith('/perception') && window.__uuv.names.add(m.name));",
+        ).replace("hull: []}", "hull: [], names: new Set()}")
+        ctx = other_browser.new_context(viewport={"width": 1100, "height": 700})
+        ctx.add_init_script(names_script)
+        page = ctx.new_page()
+        page.goto(app.url)
+        wait_scene_canvas(page)
+        box = page.get_by_role("checkbox", name=PERCEPTION_LABEL)
+        box.wait_for(timeout=30_000)
+        assert box.is_checked()
+        app.follow_cb.value = True  # behind the hull: the fan and the returns fill the view
+        app.runner.set_playing(True)
+        assert wait_for(lambda: app.runner.snapshot.status == "time_limit", timeout=60.0)
+        assert wait_for(lambda: nodes.cells.visible and nodes.latest.visible)
+        want = {"/perception/fan", "/perception/returns", "/perception/cells",
+                "/perception/replan_latest", "/perception/replans/0"}  # fmt: skip
+        got: set[str] = set()
+        for _ in range(100):
+            got = set(page.evaluate("[...window.__uuv.names]"))
+            if want <= got:
+                break
+            time.sleep(0.1)
+        assert want <= got, f"the page got {sorted(got)}"
+        time.sleep(1.5)  # let the scene render
+        shown = scene_canvas_pixels(page)
+        box.click(force=True)  # hide the overlay, as a user would
+        assert wait_for(lambda: app.perception_cb.value is False)
+        time.sleep(1.5)
+        changed = (np.abs(shown - scene_canvas_pixels(page)).max(axis=2) > 30).sum()
+        assert changed > 300, f"hiding the sonar and the map changed {changed} pixels"
+        ARTIFACTS.mkdir(exist_ok=True)
+        box.click(force=True)
+        assert wait_for(lambda: app.perception_cb.value is True and nodes.fan.visible)
+        time.sleep(1.0)
+        (ARTIFACTS / "viewer_perception.png").write_bytes(screenshot_png(page))
+        ctx.close()
+    finally:
+        app.stop()
+
+
 def test_page_loads_and_canvas_is_not_blank(page: Page, fresh: ViewerApp) -> None:
     time.sleep(1.0)  # let the scene render
     img = scene_canvas_pixels(page)

@@ -203,14 +203,24 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_open_loop(args: argparse.Namespace) -> int:
     from .outputs import write_csv
-    from .vehicle.openloop import TRAJECTORY_COLUMNS, read_inputs, run_open_loop
+    from .vehicle import openloop, remus100
 
-    times, inputs = read_inputs(Path(args.inputs))
-    if args.model == "reference" and args.dof != 5:
-        raise UserInputError("--model reference is the paper's 5-DOF model: use --dof 5")
+    if args.vehicle not in ("uuv", "remus100"):
+        raise UserInputError(f"--vehicle must be uuv or remus100, not {args.vehicle!r}")
+    if args.vehicle == "remus100":  # inputs t,rudder_deg,stern_deg,rpm; 6-DOF only
+        times, inputs = remus100.read_inputs(Path(args.inputs))
+        columns = remus100.TRAJECTORY_COLUMNS
+    else:
+        times, inputs = openloop.read_inputs(Path(args.inputs))
+        columns = openloop.TRAJECTORY_COLUMNS
+        if args.model == "reference" and args.dof != 5:
+            raise UserInputError("--model reference is the paper's 5-DOF model: use --dof 5")
     out = _out(args, "runs/open-loop")
-    rows = run_open_loop(times, inputs, model=args.model, dof=args.dof)
-    write_csv(out / "trajectory.csv", TRAJECTORY_COLUMNS, rows)
+    if args.vehicle == "remus100":
+        rows = remus100.run_inputs(times, inputs, model=args.model)
+    else:
+        rows = openloop.run_open_loop(times, inputs, model=args.model, dof=args.dof)
+    write_csv(out / "trajectory.csv", columns, rows)
     if not args.quiet:
         print(f"{len(rows)} rows -> {out / 'trajectory.csv'}")
     return EXIT_OK
@@ -336,8 +346,11 @@ def build_parser() -> argparse.ArgumentParser:
     common(ex)
     ex.set_defaults(fn=cmd_export)
 
-    ol = sub.add_parser("open-loop", help="run recorded inputs t,tau1,tau5,tau6 open loop")
+    ol = sub.add_parser("open-loop", help="run recorded inputs open loop (see --vehicle)")
     ol.add_argument("inputs")
+    # Checked in cmd_open_loop, not by choices=, so a bad name is a one-line error.
+    ol.add_argument("--vehicle", default="uuv", help="uuv (t,tau1,tau5,tau6; the default) or "
+                    "remus100 (t,rudder_deg,stern_deg,rpm; 6-DOF)")  # fmt: skip
     ol.add_argument("--model", choices=("mujoco", "reference"), default="mujoco")
     ol.add_argument("--dof", type=int, choices=(5, 6), default=5)
     common(ol)

@@ -24,6 +24,16 @@ def _workers(text: str) -> int:
     return n
 
 
+def _batch(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    return n
+
+
 def _engine_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--workers",
@@ -48,6 +58,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     sw.add_argument("--retry-errors", action="store_true", help="with --resume: rerun errors")
     sw.add_argument("--strict", action="store_true", help="exit 1 when a mission failed too")
     sw.add_argument("--no-plots", action="store_true", help="skip plots/*.png")
+    sw.add_argument(
+        "--batch",
+        type=_batch,
+        default=None,
+        metavar="K",
+        help="K runs per Ray task (per chunk with --workers 0), flown together on one "
+        "batched simulator; same results for any K (default: ceil(runs / (4 x workers)), "
+        "at most 16, or 1 when that is below 8; 1: one run per task)",
+    )
     _engine_options(sw)
     sw.set_defaults(fn=cmd_sweep)
 
@@ -76,6 +95,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         quiet=args.quiet,
         retry_errors=args.retry_errors,
         plots=not args.no_plots,
+        batch=args.batch,
     )
     if not args.quiet:
         print(

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ..errors import UserInputError
 from ..outputs import prepare_out_dir, write_atomic
+from .batched import check_batch, execute_batched
 from .execute import Progress, Record, RunFn, RunOptions, execute, run_one
 from .records import LOG_NAME, RecordLog, read_records, table_rows, write_tables
 from .spec import Campaign
@@ -83,7 +84,10 @@ def run_sweep(
     retry_errors: bool = False,
     plots: bool = True,
     fn: RunFn = run_one,
+    batch: int | None = 1,
 ) -> SweepResult:
+    """``batch``: runs per task, flown together (batched.py); None picks ``default_batch``."""
+    batch = check_batch(batch)
     require("pyarrow", "runs.parquet")
     if workers > 0 or address is not None:
         require("ray", "--workers N (N > 0) and --address")
@@ -116,10 +120,13 @@ def run_sweep(
         progress.update()
 
     try:
-        if todo:  # nothing missing: Ray is not even started
+        if todo and batch == 1:  # nothing missing: Ray is not even started
             execute(
                 todo, opts, on_record, workers, address, fn=fn, tick=tick, started=progress.start
             )
+        elif todo:
+            kw = {"fn": fn, "tick": tick, "started": progress.start}
+            execute_batched(todo, opts, on_record, batch, workers, address, **kw)
     finally:
         log.close()
         progress.close()

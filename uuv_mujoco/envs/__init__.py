@@ -45,6 +45,8 @@ _LAZY = {
     "PDPolicy": "policies",
     "RandomPolicy": "policies",
     "WaypointTrackingEnv": "waypoint",
+    "UUVVectorEnv": "vector",
+    "vector_env_bench": "bench_vector",
 }
 
 
@@ -53,13 +55,19 @@ ENV_IDS: dict[str, tuple[str, int]] = {
     "uuv_mujoco/WaypointTracking-v0": ("uuv_mujoco.envs.waypoint:WaypointTrackingEnv", 2000),
     "uuv_mujoco/ObstacleMission-v0": ("uuv_mujoco.envs.obstacle:ObstacleMissionEnv", 3000),
 }
+# id -> the native vector env (gymnasium.make_vec(id, vectorization_mode="vector_entry_point")).
+VECTOR_ENTRY_POINTS: dict[str, str] = {
+    "uuv_mujoco/WaypointTracking-v0": "uuv_mujoco.envs.vector:WaypointTrackingVectorEnv",
+    "uuv_mujoco/ObstacleMission-v0": "uuv_mujoco.envs.vector:ObstacleMissionVectorEnv",
+}
 
 
 def register(gymnasium: ModuleType) -> None:
     """Register the ids with ``gymnasium``; again changes nothing (and warns of nothing)."""
     for env_id, (entry_point, steps) in ENV_IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=steps)
+            gymnasium.register(id=env_id, entry_point=entry_point, max_episode_steps=steps,
+                               vector_entry_point=VECTOR_ENTRY_POINTS.get(env_id))  # fmt: skip
 
 
 def register_envs() -> None:

@@ -24,6 +24,7 @@ from ..vehicle.simulator import SimulationDivergedError, VehicleState
 from . import observation as ob
 from .navigation import navigation_scenario
 from .render import HullCamera
+from .scene_reuse import reuse_open_water
 from .world import World, actuator_ranges, nominal_params, scaled_overrides
 
 FAILURES = ("contact", "left_workspace", "diverged")
@@ -276,9 +277,13 @@ class UUVEnv(gym.Env[np.ndarray, np.ndarray]):
         full_key = None if key is None else (key, config)
         if self.world is not None and full_key is not None and full_key == self._world_key:
             return  # the key names the scene and its route: nothing to rebuild
-        if self.world is not None:
-            self.world.close()
-        self.world = World(scenario, route, config)
+        # Open water on the last episode's model: the same bits as a compile (scene_reuse.py).
+        world = reuse_open_water(self.world, scenario, route, config)
+        if world is None:
+            if self.world is not None:
+                self.world.close()
+            world = World(scenario, route, config)
+        self.world = world
         self._world_key = full_key
 
     def _start(self, sc: Scenario, dpos: np.ndarray, dpsi: float, base: Any) -> None:

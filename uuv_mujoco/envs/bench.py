@@ -44,6 +44,12 @@ def _vector(env_id: str, n: int, steps: int) -> Callable[[], float]:
 
     make_env(env_id).close()  # a bad id fails here, in this process, in one line
     vec = gymnasium.vector.AsyncVectorEnv([lambda: gymnasium.make(env_id)] * n)
+    return timed_vector_steps(vec, n, steps)
+
+
+def timed_vector_steps(vec: Any, n: int, steps: int) -> Callable[[], float]:
+    """A runner: ``steps`` seeded random-action steps of the vector env ``vec`` (``n``
+    sub-environments), returning env steps per second; ``run.close`` closes ``vec``."""
     vec.action_space.seed(0)
     vec.reset(seed=0)
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gymnasium import spaces
 
 from planning import PlanStatus
 
@@ -23,8 +24,12 @@ from ..mission.routing import RoutePlan, plan_route
 from ..scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict
 from .base import UUVEnv, _append_tables
 from .navigation import navigation_tables
+from .sonar_observation import SonarObserver, sonar_config
 
 _TRIES = 20  # fields drawn before giving up on a plannable one
+# observe -> (what the state entries are made from, whether the sonar ranges follow them)
+OBSERVE_MODES = {"truth": ("truth", False), "estimate": ("estimate", False),
+                 "sonar": ("truth", True), "estimate+sonar": ("estimate", True)}  # fmt: skip
 
 
 class ObstacleMissionEnv(UUVEnv):
@@ -39,6 +44,15 @@ class ObstacleMissionEnv(UUVEnv):
         corridor: width [m] of the band the obstacles are placed in.
         planner_iterations: the RRT* iteration budget per episode.
         start_speed: initial surge speed [m/s] of the random missions.
+        observe: besides ``UUVEnv``'s ``"truth"`` and ``"estimate"``, ``"sonar"`` (or
+            ``"estimate+sonar"``) appends the forward-looking sonar's ranges, beams_h x
+            beams_v azimuth-major, each range / max range, 1.0 for no return within range
+            (``sonar_observation``): the observation is then Box(low = -1 for the state
+            entries and 0 for the ranges, high = 1).
+        sonar: the fan for ``observe="sonar"``: a dict of ``SonarConfig`` fields over the
+            defaults of perception/config.py at 16 x 4 beams, or a ``SonarConfig``. Without
+            it a scenario given at reset uses its own ``[perception] sonar`` when it has one
+            (whose beam count must then match the observation's).
 
     ``reset(options={"scenario": PATH | dict | Scenario})`` flies that scenario: a TOML path,
     a parsed scenario dict, or a loaded ``Scenario``. Its plan is made once and kept.
@@ -52,9 +66,23 @@ class ObstacleMissionEnv(UUVEnv):
         corridor: float = 16.0,
         planner_iterations: int = 1500,
         start_speed: float = 0.5,
+        observe: str = "truth",
+        sonar: Mapping[str, Any] | None = None,
         **kwargs: Any,
     ):
-        super().__init__(**kwargs)
+        if not isinstance(observe, str) or observe not in OBSERVE_MODES:
+            names = ", ".join(map(repr, OBSERVE_MODES))
+            raise ValueError(f"observe: one of {names}, got {observe!r}")
+        state_from, with_sonar = OBSERVE_MODES[observe]
+        if sonar is not None and not with_sonar:
+            raise ValueError(f"sonar: needs observe='sonar' or 'estimate+sonar', got {observe!r}")
+        super().__init__(observe=state_from, **kwargs)
+        self.observation_mode = observe
+        self._sonar = SonarObserver(sonar_config(sonar), sonar is not None) if with_sonar else None
+        if self._sonar is not None:  # the state entries in [-1, 1], then the ranges in [0, 1]
+            n, low = self.observation_space.shape[0], np.zeros(self._sonar.size, np.float32)
+            low = np.concatenate([np.full(n, -1.0, np.float32), low])
+            self.observation_space = spaces.Box(low, np.ones_like(low), dtype=np.float32)
         length, width, depth = (float(v) for v in size)
         counts = {"spheres": 4, "boxes": 2, "columns": 3, **(obstacles or {})}
         if set(counts) != {"spheres", "boxes", "columns"} or min(counts.values()) < 0:
@@ -136,6 +164,18 @@ class ObstacleMissionEnv(UUVEnv):
         if key is not None:
             self._plans[key] = (scenario, plan)
         return key, scenario, plan
+
+    def _observe(
+        self, effort: float = 0.0, ending: str = "", detail: str = ""
+    ) -> tuple[np.ndarray, float, dict[str, Any]]:
+        obs, reward, info = super()._observe(effort, ending, detail)
+        if self._sonar is None:
+            return obs, reward, info
+        assert self.world is not None
+        if not self._elapsed:  # the reset: a sonar seeded by the episode (after its draws)
+            self._sonar.begin(self.world, int(self.np_random.integers(2**63 - 1)))
+        ranges = self._sonar.observe(self._state, self._elapsed * self.frame_skip)
+        return np.concatenate([obs, ranges]), reward, info
 
 
 _append_tables(ObstacleMissionEnv)

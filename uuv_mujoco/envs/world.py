@@ -32,11 +32,20 @@ _SCALED = ("hydro_mass_total", "hydro_damping_linear", "hydro_damping_quadratic"
 class World:
     """The simulator and route of one scenario; ``waypoints`` is (N, 3) NED, the start first."""
 
-    def __init__(self, scenario: Scenario, waypoints: np.ndarray, config: VehicleConfig):
+    def __init__(
+        self,
+        scenario: Scenario,
+        waypoints: np.ndarray,
+        config: VehicleConfig,
+        sim: Simulator | None = None,
+    ):
+        """``sim``: a simulator that already holds this scenario's scene (scene_reuse.py);
+        by default the scene is composed and compiled."""
         self.scenario = scenario
         try:
-            spec = compose_spec(scenario)
-            self.sim = Simulator(config, scenario.timing.control_dt, spec=spec)
+            if sim is None:
+                sim = Simulator(config, scenario.timing.control_dt, spec=compose_spec(scenario))
+            self.sim = sim
         except ValueError as exc:  # MuJoCo's compiler on what the scenario put in the scene
             msg = " ".join(str(exc).split())
             raise UserInputError(

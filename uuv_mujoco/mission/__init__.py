@@ -6,6 +6,7 @@ result = run_mission(scenario, seed=7)
 
 from __future__ import annotations
 
+from .batch_flights import run_missions
 from .flight import Flight, ProgressFn, run_mission
 from .log import COLUMNS, MissionLog
 from .result import MissionEvent, MissionResult
@@ -21,4 +22,5 @@ __all__ = [
     "RoutePlan",
     "plan_route",
     "run_mission",
+    "run_missions",
 ]

@@ -54,7 +54,16 @@ def run_mission(
         m["wall_time_s"] = time.perf_counter() - wall0
         return MissionResult(scenario, seed, plan, None, [], m)
     flight = Flight(scenario, plan)
-    events = flight.fly(progress)
+    flight.fly(progress)
+    result = flight_result(flight, seed)
+    result.metrics["wall_time_s"] = time.perf_counter() - wall0
+    return result
+
+
+def flight_result(flight: Flight, seed: int) -> MissionResult:
+    """A flown flight's result as ``run_mission`` returns it, but for ``wall_time_s`` (the
+    caller's); ``batch_flights.run_missions`` builds its results with it too."""
+    scenario, plan, events = flight.scenario, flight.plan, flight.events
     if flight.perception is not None:  # the route flown, replans and all
         plan = flight.flown_plan()
     m = metrics.mission_metrics(
@@ -66,7 +75,6 @@ def run_mission(
     if nav is not None and nav.source != "truth":
         d = flight.log.data
         m["navigation"] = nav.metrics(d[:, [INDEX["x"], INDEX["y"], INDEX["z"]]])
-    m["wall_time_s"] = time.perf_counter() - wall0
     result = MissionResult(scenario, seed, plan, flight.log, events, m, flight.geom_names)
     if flight.perception is not None:
         result.perception_map = flight.perception.grid.to_npz_fields()
@@ -230,7 +238,8 @@ class Flight:
         """A sonar ping; a blocked route is replanned (perception/replanning.py)."""
         assert self.perception is not None
         d = self.perception.update(s.t, s, e, self.waypoints[self.reached :])
-        if d is None:
+        if d is None:  # the speed governor's set-point (the cruise speed with it off)
+            self.surge.u_d = min(self.scenario.surge.cruise_speed, self.perception.speed_limit)
             return
         self.events.append(MissionEvent(s.t, "replan", d.detail))
         if d.kind == "fail":
@@ -239,7 +248,7 @@ class Flight:
             self.surge.u_d = 0.0
         else:
             assert d.waypoints is not None
-            self.surge.u_d = self.scenario.surge.cruise_speed
+            self.surge.u_d = min(self.scenario.surge.cruise_speed, self.perception.speed_limit)
             self._wp_offset = self.reached
             self.waypoints = np.vstack([self.waypoints[: self.reached], d.waypoints])
             self._wps = [tuple(map(float, w)) for w in self.waypoints]

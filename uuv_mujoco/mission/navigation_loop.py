@@ -9,7 +9,7 @@ records the sensors, but the flight reads the truth (the trajectory is the paper
 from __future__ import annotations
 
 import math
-from array import array
+import struct
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -32,6 +32,7 @@ _ZERO3 = (0.0, 0.0, 0.0)
 
 # A log row: t, position, euler, body velocity, position_cov (9), gyro and accel bias, lock.
 ROW_WIDTH = 26
+_ROW = struct.Struct(f"{ROW_WIDTH}d")
 
 # Builds a NamedTuple from a tuple of its fields without the Python-level __new__ call.
 _new = tuple.__new__
@@ -49,10 +50,13 @@ class NavigationLoop:
         self.source = nav.source
         self.config = sc.sensors
         self.gravity = float(np.linalg.norm(sim.model.opt.gravity))
+        self._imu_dt = 0.0
         self.suite = SensorSuite(
             sim.model, sim.data, sim.hull_id, sc.sensors, sc.sensors_seed, sim.control_dt,
             self.gravity,
         )  # fmt: skip
+        if self.suite.imu is not None:
+            self._imu_dt = self.suite.imu.dt
         self._nav_settings = nav
         self._cruise = float(sc.surge.cruise_speed)
         self.control_dt = sim.control_dt
@@ -62,9 +66,9 @@ class NavigationLoop:
         self._psi = 0.0  # dead reckoning: the last heading measured
         self._rate = (0.0, 0.0, 0.0)  # the IMU's last angular rate
         self.capacity = capacity
-        # One row of ROW_WIDTH floats per control step, flat: no per-step object outlives the
-        # step (the garbage collector's full passes stay cheap); log() makes the arrays.
-        self._rows = array("d")
+        # One row of ROW_WIDTH packed doubles per control step: no per-step object outlives
+        # the step (the garbage collector's full passes stay cheap); log() makes the arrays.
+        self._rows = bytearray(_ROW.size * capacity)
         self._log_cache: tuple[int, dict[str, np.ndarray]] | None = None
         self._cov = [0.0] * 9
         self._tail: tuple[float, ...] = (0.0,) * (ROW_WIDTH - 10)  # cov, biases, lock
@@ -113,9 +117,15 @@ class NavigationLoop:
     def estimate(self, s: VehicleState) -> VehicleState:
         """Sample the sensors at the true state ``s``, update the filter, log, and return the
         estimated state (the truth itself when the source is "truth")."""
+        f = self.filter
+        if self._is_ekf and not self.suite.aiding_due(s.t):  # the usual step: the IMU alone
+            inc = self.suite.sample_imu(s)
+            if inc is not None:
+                dth, dv, dr, self._rate = inc
+                f.predict(dth, dv, self._imu_dt, dr)  # type: ignore[union-attr]
+            return self._log_ekf(s, f, False)  # type: ignore[arg-type]
         m = self.suite.sample(s)
         _, imu, dvl, depth, heading, fix = m
-        f = self.filter
         if f is None and self.source != "truth":
             self._start(s)
             f = self.filter
@@ -123,37 +133,45 @@ class NavigationLoop:
             self._locks[1] += 1
             self._lock = bool(dvl.lock)
             self._locks[0] += self._lock
-        if self._is_ekf:  # the per-step path: inline, one Python call less per step
+        if self._is_ekf:
             if imu is not None:
                 f.predict(imu.delta_theta, imu.delta_v, imu.dt, imu.delta_r)  # type: ignore[union-attr]
                 self._rate = imu.rate  # the gyro's rate now (the increments are over the interval)
             changed = dvl is not None or depth is not None or heading is not None or fix is not None
             if changed:
                 self._aid_ekf(f, m)  # type: ignore[arg-type]
-            (x, y, z), (u, v, w), (phi, theta, psi), bg, ba = f.navigation_state()  # type: ignore[union-attr]
-            wx, wy, wz = self._rate
-            est = _new(VehicleState, (s.t, x, y, z, phi, theta, psi, u, v, w, wx - bg[0],
-                                      wy - bg[1], wz - bg[2]))  # fmt: skip
-            i = self.n
-            if i % COVARIANCE_EVERY == 0:
-                # Reading P propagates it: read it at the filter's covariance rate, hold between.
-                self._cov = f.position_cov.ravel().tolist()  # type: ignore[union-attr]
-                changed = True
-            if changed:  # the biases move only at an update, the lock only at a DVL ping
-                self._tail = (*self._cov, *bg, *ba, self._lock)
-        else:
-            if f is not None:
-                self._update_dead_reckoning(f, m, s)  # type: ignore[arg-type]
-            est = s if f is None else self._dead_reckoning_state(s, f)  # type: ignore[arg-type]
-            if dvl is not None:
-                self._tail = (*self._cov, *_ZERO3, *_ZERO3, self._lock)
-            i = self.n
-        if i < self.capacity:
-            rows = self._rows
-            rows.extend(est[:10])
-            rows.extend(self._tail)  # the rest of the row: ROW_WIDTH - 10 floats
+            return self._log_ekf(s, f, changed)  # type: ignore[arg-type]
+        if f is not None:
+            self._update_dead_reckoning(f, m, s)  # type: ignore[arg-type]
+        est = s if f is None else self._dead_reckoning_state(s, f)  # type: ignore[arg-type]
+        if dvl is not None:
+            self._tail = (*self._cov, *_ZERO3, *_ZERO3, self._lock)
+        self._log_row(est)
+        return est
+
+    def _log_ekf(self, s: VehicleState, f: ErrorStateEKF, changed: bool) -> VehicleState:
+        """The filter's estimate at the true state's time, logged."""
+        (x, y, z), (u, v, w), (phi, theta, psi), bg, ba = f.navigation_state()
+        wx, wy, wz = self._rate
+        est = _new(VehicleState, (s.t, x, y, z, phi, theta, psi, u, v, w, wx - bg[0],
+                                  wy - bg[1], wz - bg[2]))  # fmt: skip
+        if self.n % COVARIANCE_EVERY == 0:
+            # Reading P propagates it: read it at the filter's covariance rate, hold between.
+            self._cov = f.position_cov.ravel().tolist()
+            changed = True
+        if changed:  # the biases move only at an update, the lock only at a DVL ping
+            self._tail = (*self._cov, *bg, *ba, self._lock)
+        i = self.n
+        if i < self.capacity:  # _log_row, inline on this path
+            _ROW.pack_into(self._rows, i * _ROW.size, *est[:10], *self._tail)
             self.n = i + 1
         return est
+
+    def _log_row(self, est: VehicleState) -> None:
+        i = self.n
+        if i < self.capacity:
+            _ROW.pack_into(self._rows, i * _ROW.size, *est[:10], *self._tail)
+            self.n = i + 1
 
     def _aid_ekf(self, f: ErrorStateEKF, m: Any) -> None:
         """The aiding sensors that fired at this step, in a fixed order."""
@@ -235,12 +253,14 @@ class NavigationLoop:
     def log(self) -> dict[str, np.ndarray]:
         """navigation.npz: every key at the control rate, aligned with trajectory.npz
         (position_cov read every COVARIANCE_EVERY steps and held between)."""
-        n = len(self._rows) // ROW_WIDTH
+        n = self.n
         cached = self._log_cache
         if cached is not None and cached[0] == n:
             return cached[1]
-        # A copy of the whole rows first: a viewer thread may read while a row is half written.
-        table = np.array(self._rows[: n * ROW_WIDTH], dtype=float).reshape(n, ROW_WIDTH)
+        # Rows below n are whole (a row is written before n counts it): copy them, since the
+        # flight's thread goes on writing while a viewer thread reads.
+        flat = np.frombuffer(self._rows, dtype=float, count=n * ROW_WIDTH).copy()
+        table = flat.reshape(n, ROW_WIDTH)
         out = {
             "t": table[:, 0],
             "position_ned": table[:, 1:4],

@@ -72,6 +72,11 @@ class PerceptionConfig:
     replan_budget_s: float = 0.3  # wall clock per replan
     replan_max_iterations: int = 1500  # the budget that binds, for determinism
     replan_attempts: int = 5  # failed replans in a row before the mission fails
+    # Surge no faster than the route's corridor has been seen free (perception/governor.py).
+    speed_governor: bool = False
+    # Replanned legs climb or dive no steeper than the fan's vertical half-angle, so the
+    # fan looks where the vehicle goes.
+    pitch_within_fan: bool = False
 
     def __post_init__(self) -> None:
         p = "perception"
@@ -85,6 +90,9 @@ class PerceptionConfig:
             n = getattr(self, key)
             if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 10_000_000:
                 raise ValueError(f"{p}.{key}: must be an integer >= 1, got {n!r}")
+        for key in ("speed_governor", "pitch_within_fan"):
+            if not isinstance(getattr(self, key), bool):
+                raise ValueError(f"{p}.{key}: must be true or false, got {getattr(self, key)!r}")
 
     @property
     def active(self) -> bool:

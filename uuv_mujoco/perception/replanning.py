@@ -26,6 +26,7 @@ from planning import PlanningProblem, PlanStatus, path_length
 from .. import frames
 from ..scenario.obstacles import planning_world
 from ..scenario.scene import SEABED, WATER_SURFACE, geom_obstacle_ids
+from .governor import QUARTER_TURN_S, SpeedGovernor
 from .occupancy import MapWorld, OccupancyMap
 from .sonar import Sonar
 
@@ -114,6 +115,15 @@ class PerceptionLoop:
         self.last_scan: tuple[FloatArray, FloatArray] | None = None
         self._trail: list[FloatArray] = []  # the mapped position at each ping
         self._heading: FloatArray | None = None  # horizontal unit heading at the last ping
+        # The climb limit of replanned legs: within the fan's vertical half-angle, if asked.
+        fan = math.radians(0.5 * cfg.sonar.fov_v_deg)
+        self.pitch_limit = min(p.pitch_limit, fan) if cfg.pitch_within_fan else p.pitch_limit
+        cruise = sc.surge.cruise_speed
+        self.speed_limit = cruise  # the surge set-point the governor allows (m/s)
+        self.governor = None
+        if cfg.speed_governor:  # react: a ping, a replan, a quarter turn
+            react = 1.0 / cfg.sonar.rate_hz + cfg.replan_budget_s + QUARTER_TURN_S
+            self.governor = SpeedGovernor(self.grid, p.vehicle_radius, cruise, react)
 
     # ---- one ping -----------------------------------------------------------------------
     def due(self, step: int) -> bool:
@@ -122,7 +132,17 @@ class PerceptionLoop:
     def update(
         self, t: float, s: VehicleState, e: VehicleState, route: FloatArray
     ) -> Decision | None:
-        """A ping at true state ``s``, mapped from ``e``; ``route`` the waypoints still ahead."""
+        """A ping at true state ``s``, mapped from ``e``; ``route`` the waypoints still ahead.
+        With the governor on, ``speed_limit`` is then the surge set-point the route allows."""
+        d = self._ping(t, s, e, route)
+        if self.governor is not None and (d is None or d.waypoints is not None):
+            ahead = route if d is None else d.waypoints
+            self.speed_limit = self.governor.update(self._trail[-1], ahead)
+        return d
+
+    def _ping(
+        self, t: float, s: VehicleState, e: VehicleState, route: FloatArray
+    ) -> Decision | None:
         w0 = time.perf_counter()
         R_s, p_s = _rotation(s), np.array([s.x, s.y, s.z])
         scan = self.sonar.scan(R_s, p_s)  # the truth casts; the estimate maps
@@ -132,6 +152,10 @@ class PerceptionLoop:
         self._detections(scan.geom_ids, scan.ranges)
         self.grid.insert(origin, points, np.isin(scan.geom_ids, self._boundary_ids))
         added = self.map_world.sync()
+        if self.governor is not None:  # open water, for the governor's view only
+            lost = np.isnan(scan.ranges)
+            dirs = self.sonar.directions(R_e)[lost]
+            self.governor.carve_open(origin, dirs, self.config.sonar.range[1])
         self.n_scans += 1
         self.last_scan = (origin, points)
         self._trail.append(p_e)
@@ -168,7 +192,7 @@ class PerceptionLoop:
         self.map_world.world.setup()
         return PlanningProblem(
             self.map_world.world, start, self.scenario.route.goal, self.bounds_min,
-            self.bounds_max, p.vehicle_radius, clearance, p.pitch_limit,
+            self.bounds_max, p.vehicle_radius, clearance, self.pitch_limit,
         )  # fmt: skip
 
     def _blocked(self, here: FloatArray, route: FloatArray) -> FloatArray | None:
@@ -258,6 +282,8 @@ class PerceptionLoop:
             "hit_time_cap": bool(res.stats.hit_time_cap),
             "planner_s": res.stats.solve_time,  # of wall_s, with simplify_s; the rest is set-up
             "simplify_s": simplify_s,
+            # The new route from the vehicle (NED, mm): the viewer draws it, live and in replay.
+            "path": np.round(path, 3).tolist(),
         }
         self.replans.append(detail)
         return Decision("replan", np.asarray(path[1:], dtype=float), detail)

@@ -39,6 +39,8 @@ class PerceptionFile(_Model):
     replan_budget_s: Finite = 0.3
     replan_max_iterations: int = 1500
     replan_attempts: int = 5
+    speed_governor: bool = False
+    pitch_within_fan: bool = False
 
 
 def perception_config_from_file(f: PerceptionFile | None) -> PerceptionConfig:
@@ -54,4 +56,6 @@ def perception_config_from_file(f: PerceptionFile | None) -> PerceptionConfig:
         replan_budget_s=f.replan_budget_s,
         replan_max_iterations=f.replan_max_iterations,
         replan_attempts=f.replan_attempts,
+        speed_governor=f.speed_governor,
+        pitch_within_fan=f.pitch_within_fan,
     )

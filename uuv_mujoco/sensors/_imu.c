@@ -40,22 +40,11 @@ static PyObject *float_tuple(const double *x, Py_ssize_t n) {
   return t;
 }
 
-/* increment(state, prev | None, lever | None, errors | None, g_dt, dt) -> (prev', out | None) */
-static PyObject *increment(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
-  (void)self;
-  if (nargs != 6) {
-    PyErr_Format(PyExc_TypeError, "increment: expected 6 arguments, got %zd", nargs);
-    return NULL;
-  }
-  double s[13], pr[10], l[3] = {0.0, 0.0, 0.0}, e[6];
-  int has_prev = args[1] != Py_None, has_lever = args[2] != Py_None;
-  if (read_floats(args[0], s, 13, "state") ||
-      (has_prev && read_floats(args[1], pr, 10, "prev")) ||
-      (has_lever && read_floats(args[2], l, 3, "lever")) ||
-      (has_prev && read_floats(args[3], e, 6, "errors")))
-    return NULL;
-  double g_dt = PyFloat_AsDouble(args[4]), dt = PyFloat_AsDouble(args[5]);
-  if (PyErr_Occurred()) return NULL;
+/* The increments of one interval: now[10] always, out[12] (delta_theta, delta_v, delta_r,
+ * rate) when has_prev. */
+static void compute(const double *s, const double *pr, const double *l, const double *e,
+                    int has_prev, int has_lever, double g_dt, double dt, double *now,
+                    double *out) {
   double px = s[1], py = s[2], pz = s[3], phi = s[4], theta = s[5], psi = s[6];
   double u = s[7], v = s[8], ww = s[9], p = s[10], q = s[11], r = s[12];
   double cf = cos(0.5 * phi), sf = sin(0.5 * phi);
@@ -69,10 +58,9 @@ static PyObject *increment(PyObject *self, PyObject *const *args, Py_ssize_t nar
     double wn = ww + p * l[1] - q * l[0];
     u = un, v = vn, ww = wn;
   }
-  double now[10] = {w, x, y, z, u, v, ww, px, py, pz};
-  PyObject *now_t = float_tuple(now, 10);
-  if (now_t == NULL) return NULL;
-  if (!has_prev) return Py_BuildValue("(NO)", now_t, Py_None);
+  now[0] = w, now[1] = x, now[2] = y, now[3] = z, now[4] = u, now[5] = v, now[6] = ww;
+  now[7] = px, now[8] = py, now[9] = pz;
+  if (!has_prev) return;
 
   double w0 = pr[0], x0 = pr[1], y0 = pr[2], z0 = pr[3], u0 = pr[4], v0 = pr[5], ww0 = pr[6];
   double px0 = pr[7], py0 = pr[8], pz0 = pr[9];
@@ -102,20 +90,25 @@ static PyObject *increment(PyObject *self, PyObject *const *args, Py_ssize_t nar
     bz += dw * tz2 + (dx * ty2 - dy * tx2);
   }
   double h = 0.5 * dt, c = 1.0 / dt;
-  double out[12] = {
-      k * dx + e[0],
-      k * dy + e[1],
-      k * dz + e[2],
-      u + dw * tx + (dy * tz - dz * ty) - u0 - gx + e[3],
-      v + dw * ty + (dz * tx - dx * tz) - v0 - gy + e[4],
-      ww + dw * tz + (dx * ty - dy * tx) - ww0 - gz + e[5],
-      bx - u0 * dt - h * gx + h * e[3],
-      by - v0 * dt - h * gy + h * e[4],
-      bz - ww0 * dt - h * gz + h * e[5],
-      p + c * e[0],
-      q + c * e[1],
-      r + c * e[2],
-  };
+  out[0] = k * dx + e[0];
+  out[1] = k * dy + e[1];
+  out[2] = k * dz + e[2];
+  out[3] = u + dw * tx + (dy * tz - dz * ty) - u0 - gx + e[3];
+  out[4] = v + dw * ty + (dz * tx - dx * tz) - v0 - gy + e[4];
+  out[5] = ww + dw * tz + (dx * ty - dy * tx) - ww0 - gz + e[5];
+  out[6] = bx - u0 * dt - h * gx + h * e[3];
+  out[7] = by - v0 * dt - h * gy + h * e[4];
+  out[8] = bz - ww0 * dt - h * gz + h * e[5];
+  out[9] = p + c * e[0];
+  out[10] = q + c * e[1];
+  out[11] = r + c * e[2];
+}
+
+/* (prev', out | None) as Python objects. */
+static PyObject *result(const double *now, const double *out, int has_out) {
+  PyObject *now_t = float_tuple(now, 10);
+  if (now_t == NULL) return NULL;
+  if (!has_out) return Py_BuildValue("(NO)", now_t, Py_None);
   PyObject *parts = PyTuple_New(4);
   if (parts == NULL) {
     Py_DECREF(now_t);
@@ -133,9 +126,87 @@ static PyObject *increment(PyObject *self, PyObject *const *args, Py_ssize_t nar
   return Py_BuildValue("(NN)", now_t, parts);
 }
 
+/* The first six arguments of increment and increment_record. */
+static int read_inputs(PyObject *const *args, double *s, double *pr, double *l, double *e,
+                       int *has_prev, int *has_lever, double *g_dt, double *dt) {
+  *has_prev = args[1] != Py_None, *has_lever = args[2] != Py_None;
+  if (read_floats(args[0], s, 13, "state") ||
+      (*has_prev && read_floats(args[1], pr, 10, "prev")) ||
+      (*has_lever && read_floats(args[2], l, 3, "lever")) ||
+      (*has_prev && read_floats(args[3], e, 6, "errors")))
+    return -1;
+  *g_dt = PyFloat_AsDouble(args[4]), *dt = PyFloat_AsDouble(args[5]);
+  return PyErr_Occurred() ? -1 : 0;
+}
+
+/* increment(state, prev | None, lever | None, errors | None, g_dt, dt) -> (prev', out | None) */
+static PyObject *increment(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+  (void)self;
+  if (nargs != 6) {
+    PyErr_Format(PyExc_TypeError, "increment: expected 6 arguments, got %zd", nargs);
+    return NULL;
+  }
+  double s[13], pr[10], l[3] = {0.0, 0.0, 0.0}, e[6], g_dt, dt, now[10], out[12];
+  int has_prev, has_lever;
+  if (read_inputs(args, s, pr, l, e, &has_prev, &has_lever, &g_dt, &dt)) return NULL;
+  compute(s, pr, l, e, has_prev, has_lever, g_dt, dt, now, out);
+  return result(now, out, has_prev);
+}
+
+/* increment_record(state, prev, lever | None, errors, g_dt, dt, sensordata, acc, gyro, record,
+ * row) -> (prev', out): increment, and the sample's record written as 19 doubles at
+ * record[19 row:] (t, delta_theta, delta_v, accelerometer and gyro from sensordata[acc:acc + 3]
+ * and [gyro:gyro + 3] in FRD (NaN at an index < 0), delta_r, rate). */
+static PyObject *increment_record(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+  (void)self;
+  if (nargs != 11) {
+    PyErr_Format(PyExc_TypeError, "increment_record: expected 11 arguments, got %zd", nargs);
+    return NULL;
+  }
+  if (args[1] == Py_None) {
+    PyErr_SetString(PyExc_ValueError, "increment_record: prev must be given");
+    return NULL;
+  }
+  double s[13], pr[10], l[3] = {0.0, 0.0, 0.0}, e[6], g_dt, dt, now[10], out[12];
+  int has_prev, has_lever;
+  if (read_inputs(args, s, pr, l, e, &has_prev, &has_lever, &g_dt, &dt)) return NULL;
+  Py_ssize_t acc = PyLong_AsSsize_t(args[7]), gyro = PyLong_AsSsize_t(args[8]);
+  Py_ssize_t row = PyLong_AsSsize_t(args[10]);
+  if (PyErr_Occurred()) return NULL;
+  Py_buffer raw, rec;
+  if (PyObject_GetBuffer(args[6], &raw, PyBUF_C_CONTIGUOUS) < 0) return NULL;
+  if (PyObject_GetBuffer(args[9], &rec, PyBUF_WRITABLE | PyBUF_C_CONTIGUOUS) < 0) {
+    PyBuffer_Release(&raw);
+    return NULL;
+  }
+  Py_ssize_t nraw = raw.len / (Py_ssize_t)sizeof(double);
+  if (acc + 3 > nraw || gyro + 3 > nraw || row < 0 ||
+      (row + 1) * 19 * (Py_ssize_t)sizeof(double) > rec.len) {
+    PyBuffer_Release(&raw);
+    PyBuffer_Release(&rec);
+    PyErr_SetString(PyExc_IndexError, "increment_record: sensordata or record too short");
+    return NULL;
+  }
+  compute(s, pr, l, e, 1, has_lever, g_dt, dt, now, out);
+  const double *sd = (const double *)raw.buf;
+  double *w = (double *)rec.buf + 19 * row;
+  w[0] = s[0];
+  for (int i = 0; i < 6; i++) w[1 + i] = out[i];
+  for (int i = 0; i < 3; i++) { /* FLU -> FRD: y and z change sign */
+    w[7 + i] = acc < 0 ? NAN : i == 0 ? sd[acc] : -sd[acc + i];
+    w[10 + i] = gyro < 0 ? NAN : i == 0 ? sd[gyro] : -sd[gyro + i];
+  }
+  for (int i = 0; i < 6; i++) w[13 + i] = out[6 + i];
+  PyBuffer_Release(&raw);
+  PyBuffer_Release(&rec);
+  return result(now, out, 1);
+}
+
 static PyMethodDef methods[] = {
     {"increment", (PyCFunction)(void (*)(void))increment, METH_FASTCALL,
      "The IMU's increments over one interval (see uuv_mujoco.sensors.imu_increment)."},
+    {"increment_record", (PyCFunction)(void (*)(void))increment_record, METH_FASTCALL,
+     "increment, and the sample's record written (see uuv_mujoco.sensors.imu_increment)."},
     {NULL, NULL, 0, NULL},
 };
 

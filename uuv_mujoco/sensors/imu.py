@@ -34,7 +34,7 @@ from navigation.so3 import so3_exp, so3_log
 from .. import frames
 from ..vehicle.simulator import VehicleState
 from .imu_errors import ar1_sequence
-from .imu_increment import increment, quat_from_euler
+from .imu_increment import increment, increment_record, quat_from_euler
 
 __all__ = ["ERROR_BLOCK", "Imu", "ImuErrors", "quat_from_euler", "so3_exp", "so3_log"]
 
@@ -152,4 +152,21 @@ class Imu:
             self._err, i = self.errors.static_record(self.block).tolist(), 0
         self._next_err = i + 1
         self._prev, out = increment(s, prev, self._lever_arg, self._err[i], self._g_dt, self.dt)
+        return out
+
+    def sample_record(
+        self, s: VehicleState, sensordata: object, acc: int, gyro: int, record: bytearray, row: int
+    ) -> tuple[Vec3, Vec3, Vec3, Vec3] | None:
+        """``sample``, with the sample's record written at ``row`` of ``record`` in one compiled
+        call (:func:`.imu_increment.increment_record_python` says what it holds); the first
+        call writes nothing."""
+        prev = self._prev
+        if prev is None:
+            return self.sample(s)
+        i = self._next_err
+        if i == len(self._err):
+            self._err, i = self.errors.static_record(self.block).tolist(), 0
+        self._next_err = i + 1
+        self._prev, out = increment_record(s, prev, self._lever_arg, self._err[i], self._g_dt,
+                                           self.dt, sensordata, acc, gyro, record, row)  # fmt: skip
         return out

@@ -16,6 +16,7 @@ None too); ``errors`` the sample's 6 errors (delta_theta, delta_v). ``out`` is
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 
 Vec3 = tuple[float, float, float]
@@ -107,10 +108,47 @@ def increment_python(
     )  # fmt: skip
 
 
+def increment_record_python(
+    s: Sequence[float],
+    prev: Sequence[float],
+    lever: Sequence[float] | None,
+    errors: Sequence[float],
+    g_dt: float,
+    dt: float,
+    sensordata: Sequence[float],
+    acc: int,
+    gyro: int,
+    record: bytearray,
+    row: int,
+) -> tuple[tuple[float, ...], tuple[Vec3, Vec3, Vec3, Vec3]]:
+    """``increment``, and the sample's record written as RECORD_WIDTH doubles at row ``row``
+    of ``record``: t, delta_theta, delta_v, the accelerometer and the gyro read from
+    ``sensordata[acc:acc + 3]`` and ``[gyro:gyro + 3]`` in FRD (NaN where the index is < 0),
+    delta_r, rate."""
+    now, out = increment_python(s, prev, lever, errors, g_dt, dt)
+    assert out is not None
+    dth, dv, dr, rate = out
+    if acc + 3 > len(sensordata) or gyro + 3 > len(sensordata):
+        raise IndexError("increment_record: sensordata or record too short")
+    raw = []
+    for i in (acc, gyro):  # FLU -> FRD: y and z change sign
+        x, y, z = (float(v) for v in sensordata[i : i + 3]) if i >= 0 else (0.0, 0.0, 0.0)
+        raw += [x, -y, -z] if i >= 0 else [math.nan] * 3
+    if row < 0 or (row + 1) * RECORD_ROW.size > len(record):
+        raise IndexError("increment_record: sensordata or record too short")
+    RECORD_ROW.pack_into(record, row * RECORD_ROW.size, float(s[0]), *dth, *dv, *raw, *dr, *rate)
+    return now, out
+
+
+# A record row of increment_record: 19 doubles.
+RECORD_WIDTH = 19
+RECORD_ROW = struct.Struct(f"{RECORD_WIDTH}d")
+
 try:
-    from ._imu import increment
+    from ._imu import increment, increment_record
 
     KERNEL = "c"
 except ImportError:  # not built: the reference, at Python speed
     increment = increment_python
+    increment_record = increment_record_python
     KERNEL = "python"

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from array import array
 from typing import NamedTuple
 
 import mujoco
@@ -25,6 +24,7 @@ from .depth import Depth, Heading
 from .dvl import N_BEAMS, Dvl, DvlSample, site_frame_body
 from .fix import Fix, FixSample
 from .imu import Imu
+from .imu_increment import RECORD_ROW
 
 IMU_SITE, DVL_SITE = "imu", "dvl"
 IMU_ACCELEROMETER, IMU_GYRO = "imu_accelerometer", "imu_gyro"
@@ -74,6 +74,8 @@ class _Schedule:
 
 
 _NAN3 = (math.nan, math.nan, math.nan)
+Vec3 = tuple[float, float, float]
+
 # Builds a NamedTuple from a tuple of its fields, the same object as ``Cls(*fields)`` without
 # the Python-level ``__new__`` call (the per-step path is a few microseconds).
 _new = tuple.__new__
@@ -83,12 +85,14 @@ def _site(model: mujoco.MjModel, name: str) -> int:
     return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
 
 
-def _sensor_slice(model: mujoco.MjModel, name: str) -> slice | None:
+def _sensor_address(model: mujoco.MjModel, name: str) -> int:
+    """Where a 3-vector sensor starts in sensordata; -1 if the model has no such sensor."""
     i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
     if i < 0:
-        return None
-    adr = int(model.sensor_adr[i])
-    return slice(adr, adr + int(model.sensor_dim[i]))
+        return -1
+    if int(model.sensor_dim[i]) != 3:
+        raise ValueError(f"sensors.imu: the model's {name!r} sensor is not a 3-vector")
+    return int(model.sensor_adr[i])
 
 
 class SensorSuite:
@@ -122,9 +126,7 @@ class SensorSuite:
         self._due: dict[str, _Schedule] = {}
         # One flat tuple per firing (see _COLUMNS), turned into arrays once, by records().
         self._rec: dict[str, list[tuple]] = {name: [] for name in _COLUMNS}
-        self._raw_span: tuple[int, int] | None = None
-        self._raw_lo = self._raw_hi = 0
-        self._acc = self._gyro = None
+        self._acc_at = self._gyro_at = -1  # the IMU sensors' sensordata addresses (-1: absent)
         if config.imu is not None:
             ratio = (1.0 / config.imu.rate_hz) / control_dt
             if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
@@ -138,12 +140,8 @@ class SensorSuite:
             self.imu = Imu(config.imu.error_model(), dt, gravity, sensor_rng(seed, "imu"), lever)
             self._due["imu"] = _Schedule(dt, control_dt)
             self._imu_dt = dt
-            self._acc = _sensor_slice(model, IMU_ACCELEROMETER)
-            self._gyro = _sensor_slice(model, IMU_GYRO)
-            acc, gyro = self._acc, self._gyro
-            if acc is not None and gyro is not None and acc.stop == gyro.start:
-                self._raw_span = (acc.start, gyro.stop)  # one slice copy reads both
-                self._raw_lo, self._raw_hi = self._raw_span
+            self._acc_at = _sensor_address(model, IMU_ACCELEROMETER)
+            self._gyro_at = _sensor_address(model, IMU_GYRO)
         if config.dvl is not None:
             site = _site(model, DVL_SITE)
             if site < 0:
@@ -154,21 +152,15 @@ class SensorSuite:
             if c is not None:
                 self._due[name] = _Schedule(1.0 / c.rate_hz, control_dt)
         self._imu_due = self._due.get("imu")
-        # The IMU's rows, flat floats (no object per sample outlives it: cheap for the GC).
-        self._rec["imu"] = array("d")  # type: ignore[assignment]
-        self._imu_rec = self._rec["imu"].extend
+        # The IMU's rows, packed doubles in a buffer that doubles when full (no object per
+        # sample outlives it, which keeps the garbage collector's passes cheap).
+        self._imu_buf = bytearray(RECORD_ROW.size * 1024)
+        self._imu_n = 0
         self._dvl_due = self._due.get("dvl")
         self._depth_due = self._due.get("depth")
         self._heading_due = self._due.get("heading")
         self._fix_due = self._due.get("fix")
         self._others_at = -math.inf  # the first time any sensor but the IMU is due
-
-    def _raw(self, sl: slice | None) -> tuple[float, float, float]:
-        """A MuJoCo 3-vector sensor in FRD (FLU -> FRD: y and z change sign); NaN if absent."""
-        if sl is None:
-            return _NAN3
-        x, y, z = self._sensordata[sl].tolist()
-        return (x, -y, -z)
 
     @property
     def last_dvl(self) -> tuple | None:
@@ -176,23 +168,36 @@ class SensorSuite:
         rows = self._rec.get("dvl")
         return rows[-1] if rows else None
 
+    def aiding_due(self, t: float) -> bool:
+        """Whether a sensor other than the IMU fires at a step at time ``t``."""
+        return t >= self._others_at
+
+    def sample_imu(self, state: VehicleState) -> tuple[Vec3, Vec3, Vec3, Vec3] | None:
+        """The IMU alone, if due (and not the first sample): (delta_theta, delta_v, delta_r,
+        rate), recorded. For a step where ``aiding_due`` is False; ``sample`` calls it too."""
+        t = state.t
+        due = self._imu_due
+        if due is None or t < due.at:
+            return None
+        due.advance(t)
+        buf, n = self._imu_buf, self._imu_n
+        if (n + 1) * RECORD_ROW.size > len(buf):
+            buf.extend(bytes(len(buf)))
+        inc = self.imu.sample_record(state, self._sensordata, self._acc_at, self._gyro_at, buf, n)  # type: ignore[union-attr]
+        if inc is None:
+            return None
+        self._imu_n = n + 1
+        return inc
+
     def sample(self, state: VehicleState) -> Measurements:
         """Fire the sensors due at this control step and record what they measured."""
         t = float(state.t)
         imu = None
-        due = self._imu_due
-        if due is not None and t >= due.at:
-            due.advance(t)
-            inc = self.imu.sample(state)
-            if inc is not None:
-                dth, dv, dr, rate = inc
-                if self._raw_span is not None:  # one slice copy of sensordata, FLU -> FRD
-                    ax, ay, az, gx, gy, gz = self._sensordata[self._raw_lo : self._raw_hi].tolist()
-                    acc, gyro = (ax, -ay, -az), (gx, -gy, -gz)
-                else:
-                    acc, gyro = self._raw(self._acc), self._raw(self._gyro)
-                imu = _new(ImuSample, (dth, dv, self._imu_dt, acc, gyro, dr, rate))
-                self._imu_rec((t, *dth, *dv, *acc, *gyro, *dr, *rate))
+        n = self._imu_n
+        inc = self.sample_imu(state)
+        if inc is not None:
+            raw = RECORD_ROW.unpack_from(self._imu_buf, n * RECORD_ROW.size)
+            imu = _new(ImuSample, (*inc[:2], self._imu_dt, raw[7:10], raw[10:13], *inc[2:]))
         if t < self._others_at:  # none of the slower sensors is due: the usual step
             return _new(Measurements, (t, imu, None, None, None, None))
         return self._sample_aiding(state, t, imu)
@@ -238,7 +243,8 @@ class SensorSuite:
             width = sum(1 if w is None else w for _, _, w in columns)
             rows = self._rec[name]
             if name == "imu":  # already flat
-                table = np.array(rows, dtype=float).reshape(-1, width)
+                n = self._imu_n * width
+                table = np.frombuffer(self._imu_buf, dtype=float, count=n).reshape(-1, width)
             else:
                 flat = itertools.chain.from_iterable(rows)
                 table = np.fromiter(flat, dtype=float, count=len(rows) * width).reshape(-1, width)

@@ -104,6 +104,21 @@ def ekf_bench(rounds: int = 3) -> dict[str, float]:
             "ekf_mission_wall_ratio": ekf / truth}  # fmt: skip
 
 
+def batch_bench(steps: int = 300, rounds: int = 5) -> dict[str, float]:
+    """64 vehicles through the batched simulator on 2 threads, closed loop (states, LOS, FLCs
+    and surge over arrays every control period), against open-loop ``mujoco.rollout`` of the
+    same model, states and thread count, side by side (``bench_batch``)."""
+    from .bench_batch import batch_physics_steps_per_s
+
+    r = batch_physics_steps_per_s(n_vehicles=64, steps=steps, rounds=rounds, nthread=2)
+    return {
+        "batch_physics_steps_per_s": float(r["closed_loop_steps_per_s"]),
+        "batch_fraction_of_rollout": float(r["closed_loop_fraction"]),
+        "batch_open_loop_steps_per_s": float(r["batch_steps_per_s"]),
+        "batch_rollout_steps_per_s": float(r["rollout_steps_per_s"]),
+    }
+
+
 def _long_mission_scaling(sc, plan, rounds: int = 2) -> dict[str, float]:
     """The paper route flown once, and ten times over (there and back), interleaved."""
     import dataclasses
@@ -163,14 +178,24 @@ def full_bench(quick: bool = False) -> dict[str, object]:
     )
     figures.update(rollout_bench(steps=1000 if quick else 5000, rounds=3 if quick else 7))
     figures["flc_eval_us"] = benchmark_eval_us(20_000 if quick else 200_000)
+    figures.update(batch_bench(steps=100 if quick else 300, rounds=3 if quick else 5))
     figures.update(mission_bench(rounds=2 if quick else 3))
     figures.update(ekf_bench(rounds=3 if quick else 5))
     from ..campaigns.bench import sweep_bench
 
     figures.update(sweep_bench(runs=16, rounds=1 if quick else 2))
+    from ..campaigns.bench_batch import batch_campaign_speedup
+
+    batched = batch_campaign_speedup(runs=16 if quick else 32, parts=False)
+    figures.update({k: v for k, v in batched.items() if k.startswith("batch_campaign_")})
     try:
         from ..envs.bench import env_bench
     except ModuleNotFoundError:  # gymnasium is an extra
         return figures
     figures.update(env_bench(steps=500 if quick else 2000, rounds=3 if quick else 5))
+    from ..envs.bench_vector import vector_env_bench
+
+    vector = vector_env_bench(num_envs=64, steps=100 if quick else 200, rounds=3)
+    figures.update({k: vector[k] for k in ("vector_env_steps_per_s",
+                                           "vector_env_vs_async_speedup")})  # fmt: skip
     return figures

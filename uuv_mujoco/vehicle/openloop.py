@@ -19,19 +19,36 @@ TRAJECTORY_COLUMNS = (*STATE_COLUMNS, "tau1", "tau5", "tau6", "phi", "p")
 
 def read_inputs(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """(times, inputs) from a CSV with header ``t,tau1,tau5,tau6``."""
+    return read_input_table(path, INPUT_COLUMNS)
+
+
+def read_input_table(path: Path, columns: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(times, values) from a CSV whose header is ``columns`` (the first one ``t``, strictly
+    increasing from 0 or later); every error is one line naming the file and the line or
+    column."""
+    path = Path(path)
     if not path.is_file():
         raise UserInputError(f"{path}: no such file")
     lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
     if not lines:
         raise UserInputError(f"{path}: empty file")
-    header = tuple(h.strip() for h in lines[0].split(","))
-    if header != INPUT_COLUMNS:
-        raise UserInputError(f"{path}: header must be {','.join(INPUT_COLUMNS)}, got {lines[0]}")
+    header = [h.strip() for h in lines[0].split(",")]
+    for k, want in enumerate(columns):
+        got = header[k] if k < len(header) else None
+        if got != want:
+            raise UserInputError(
+                f"{path}: column {k + 1} must be {want!r}, got {got!r} "
+                f"(the header is {','.join(columns)})"
+            )
+    if len(header) > len(columns):
+        raise UserInputError(f"{path}: unexpected column {header[len(columns)]!r}")
     rows = []
     for n, line in enumerate(lines[1:], start=2):
         cells = line.split(",")
-        if len(cells) != 4:
-            raise UserInputError(f"{path}: line {n}: expected 4 values, got {len(cells)}")
+        if len(cells) != len(columns):
+            raise UserInputError(
+                f"{path}: line {n}: expected {len(columns)} values, got {len(cells)}"
+            )
         try:
             values = [float(c) for c in cells]
         except ValueError:

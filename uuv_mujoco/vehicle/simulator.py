@@ -205,7 +205,11 @@ class Simulator:
         self._warning_total = sum(self._warning_numbers)  # only unwatched ones changed
 
     def _diverged(self, why: str) -> None:
-        raise SimulationDivergedError(
+        raise SimulationDivergedError(self.divergence_message(why))
+
+    def divergence_message(self, why: str) -> str:
+        """What a divergence found now says (the batched paths report it in the same words)."""
+        return (
             f"simulation diverged at t = {self.data.time:.3f} s: {why} "
             f"(physics dt {self.config.physics_dt}, integrator {self.config.integrator})"
         )

@@ -27,6 +27,7 @@ from . import geometry
 from .charts import Charts
 from .errors import ViewerError
 from .navigation_nodes import NavigationNodes, navigation_source
+from .perception_nodes import PerceptionNodes, has_perception
 from .runner import SPEED_MAX, SPEED_MIN, RunnerStats, SimRunner, Snapshot
 from .scene_nodes import MissionScene
 
@@ -156,6 +157,10 @@ class ViewerApp:
         run = self.replay.run if self.replay is not None else None
         self._nav_source = navigation_source(sc, run)
         self.nav_nodes = NavigationNodes(self.server.scene, hull) if self._nav_source else None
+        # The sonar fan, returns, map cells and replans, only with [perception] active.
+        self.perception_nodes = (
+            PerceptionNodes(self.server.scene) if has_perception(sc, run) else None
+        )
         centre, ext = geometry.workspace_box(sc)
         span = float(max(ext[0], ext[1]))
         cam = self.server.initial_camera
@@ -213,6 +218,8 @@ class ViewerApp:
             self.follow_cb = gui.add_checkbox("Follow camera", False)
             if self.nav_nodes is not None:
                 self.nav_cb = self.nav_nodes.add_checkbox(gui)
+            if self.perception_nodes is not None:
+                self.perception_cb = self.perception_nodes.add_checkbox(gui)
         self.tree_cb.on_update(lambda _: self.nodes.set_tree_visible(self.tree_cb.value))
         self.follow_cb.on_update(lambda _: setattr(self, "_follow", self.follow_cb.value))
         with gui.add_folder("Charts"):
@@ -302,6 +309,8 @@ class ViewerApp:
                 self._follow_camera(pos, snap.pose[5])
         if self.nav_nodes is not None:
             self.nav_nodes.update(snap)
+        if self.perception_nodes is not None:
+            self.perception_nodes.update(snap)
         if gui_frame:
             self._update_gui(snap)
             if self._water is not None and snap.log is not None and snap.rows:

@@ -21,6 +21,7 @@ from ..mission.routing import RoutePlan
 from ..scenario import Scenario, ScenarioError, load_scenario
 from .errors import ViewerError
 from .nav_track import NavTrack, load_navigation
+from .perception_track import ReplayPerception, load_perception
 from .runner import SPEED_MAX, SPEED_MIN, RunnerStats, Snapshot
 
 
@@ -32,6 +33,7 @@ class SavedRun:
     metrics: dict = field(default_factory=dict)
     events: list = field(default_factory=list)
     navigation: NavTrack | None = None  # navigation.npz (+ sensors.npz's DVL), if written
+    perception: ReplayPerception | None = None  # map.npz and the replans, if written
 
 
 def _err(msg: str) -> UserInputError:
@@ -99,7 +101,9 @@ def load_run(run_dir: Path) -> SavedRun:
     )  # fmt: skip
     events = _json(run_dir / "events.json", [])
     scenario = _read_scenario(run_dir, metrics)
-    return SavedRun(scenario, log, plan, metrics, events, load_navigation(run_dir, scenario))
+    nav = load_navigation(run_dir, scenario)
+    perception = load_perception(run_dir, scenario, events)  # type: ignore[arg-type]
+    return SavedRun(scenario, log, plan, metrics, events, nav, perception)
 
 
 def _json(path: Path, default: object) -> object:
@@ -202,6 +206,7 @@ class ReplaySource:
             self._gen, float(row[INDEX["t"]]), pose, float(row[INDEX["u"]]),  # type: ignore[arg-type]
             int(row[INDEX["waypoint"]]), float(row[INDEX["cross_track"]]), k, log,
             self.run.plan, status, contacts, "replay", self.run.navigation,
+            None if self.run.perception is None else self.run.perception.view(t),
         )  # fmt: skip
 
     def _final_status(self) -> str:

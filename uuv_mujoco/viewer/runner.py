@@ -22,6 +22,7 @@ from ..mission.log import INDEX, MissionLog
 from ..mission.routing import RoutePlan, plan_route
 from ..scenario import Route, Scenario
 from .nav_track import NavTrack, live_track
+from .perception_track import LivePerception, PerceptionView, live_perception
 
 SPEED_MIN, SPEED_MAX = 0.1, 50.0
 # At most this much wall time of simulation is caught up in one go, so a slow machine (or a
@@ -46,6 +47,7 @@ class Snapshot:
     contacts: tuple[str, ...] = ()
     message: str = ""
     nav: NavTrack | None = None  # the navigation estimate (None: flown on the truth)
+    perception: PerceptionView | None = None  # sonar, map, replans (None: no [perception])
 
 
 @dataclass
@@ -122,6 +124,7 @@ class SimRunner:
         self._message = ""
         self._planning = False
         self._nav: tuple[object, NavTrack | None] = (None, None)  # (NavigationLoop, track)
+        self._perception: tuple[object, LivePerception | None] = (None, None)  # (loop, copier)
         self._replan_now(self.scenario)  # the first plan is ready before the GUI appears
         self.snapshot = self._make_snapshot()
 
@@ -302,7 +305,11 @@ class SimRunner:
             status = "running" if self.req.playing else "paused"
         if self._nav[0] is not f.nav:  # a new flight or a reset: a new NavigationLoop
             self._nav = (f.nav, live_track(f))
+        if self._perception[0] is not f.perception:  # a new flight or a reset: a new loop
+            self._perception = (f.perception, live_perception(f))
+        copier = self._perception[1]
         return Snapshot(
             self._generation, st.t, (st.x, st.y, st.z, st.phi, st.theta, st.psi), st.u,
             wp, xte, n, log.data, self.plan, status, contacts, self._message, self._nav[1],
+            None if copier is None else copier.view(f),  # copied here, on the sim thread
         )  # fmt: skip

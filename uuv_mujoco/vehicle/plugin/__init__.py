@@ -1,7 +1,8 @@
 """The ``uuv.hydrodynamics`` MuJoCo engine plugin: where its library is, and loading it.
 
 The library (built from ``hydrodynamics.c`` by ``pip install``) registers the plugin with
-libmujoco when it is loaded. That happens at ``import mujoco`` through the ``mujoco.plugins``
+libmujoco when it is loaded; with it the REMUS 100's ``uuv.fossen`` (``fossen.c``) and
+``uuv.servo`` (``servo.c``). That happens at ``import mujoco`` through the ``mujoco.plugins``
 entry point, and at ``import uuv_mujoco``; C/C++ programs and ``simulate`` load the path
 that ``plugin_library()`` returns.
 
