@@ -75,6 +75,10 @@ class BatchSimulator:
         n = len(sims)
         self._ctrl = np.zeros((n, 3))
         self._out = np.zeros((n, 3))  # per vehicle: may have diverged, warning total, contacts
+        # The simulators' warning totals as of the last check: a stale entry (a simulator
+        # reset or stepped alone since) only sends that vehicle through the exact check.
+        self._totals = np.array([float(s._warning_total) for s in sims])
+        self._no_divergence = np.zeros(n, dtype=bool)
         self._raw = np.zeros((n, _NRAW))
         self._dof5 = np.array([s.dof == 5 for s in sims])
         self._idx5, self._idx6 = np.flatnonzero(self._dof5), np.flatnonzero(~self._dof5)
@@ -147,11 +151,15 @@ class BatchSimulator:
         out = self._out
         self._batch.step(c, out)
         self._copy_contacts(out[:, 2])
-        mask = np.zeros(self.n_vehicles, dtype=bool)
         self.divergence = {}
-        totals = np.fromiter((s._warning_total for s in self.sims), float, self.n_vehicles)
-        for i in np.flatnonzero((out[:, 0] != 0.0) | (out[:, 1] != totals)).tolist():
-            why = _divergence(self.sims[i])
+        flagged = (out[:, 0] != 0.0) | (out[:, 1] != self._totals)
+        if not flagged.any():  # the usual step
+            return self._no_divergence.copy()
+        mask = np.zeros(self.n_vehicles, dtype=bool)
+        for i in np.flatnonzero(flagged).tolist():
+            sim = self.sims[i]
+            why = _divergence(sim)
+            self._totals[i] = sim._warning_total
             if why is not None:
                 mask[i] = True
                 self.divergence[i] = why
