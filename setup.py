@@ -67,10 +67,17 @@ setup(
             extra_compile_args=[*KERNEL_ARGS, "-pthread"],
             extra_link_args=[f"-l:{LIBMUJOCO}", "-pthread"],
         ),
-        Extension("navigation._ins", sources=["navigation/_ins.c"], extra_compile_args=KERNEL_ARGS),
+        Extension(
+            "navigation._ins",
+            sources=["navigation/_ins.c"],
+            depends=["navigation/_floats.h"],
+            extra_compile_args=KERNEL_ARGS,
+        ),
         Extension(
             "uuv_mujoco.sensors._imu",
             sources=["uuv_mujoco/sensors/_imu.c"],
+            include_dirs=["navigation"],  # _floats.h, shared with navigation._ins
+            depends=["navigation/_floats.h"],
             extra_compile_args=KERNEL_ARGS,
         ),
     ],

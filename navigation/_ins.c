@@ -9,44 +9,10 @@
 #include <math.h>
 #include <string.h>
 
+#include "_floats.h"
+
 /* Below this angle^2 the Rodrigues coefficients use their series (as navigation.mat9). */
 #define SMALL_ANGLE2 1e-4
-
-/* Reads n floats of a tuple or list (or any sequence) into out; -1 with an exception set. */
-static int read_floats(PyObject *seq, double *out, Py_ssize_t n, const char *name) {
-  PyObject *fast = PySequence_Fast(seq, name);
-  if (fast == NULL) return -1;
-  if (PySequence_Fast_GET_SIZE(fast) != n) {
-    PyErr_Format(PyExc_ValueError, "%s: expected %zd values, got %zd", name, n,
-                 PySequence_Fast_GET_SIZE(fast));
-    Py_DECREF(fast);
-    return -1;
-  }
-  PyObject **items = PySequence_Fast_ITEMS(fast);
-  for (Py_ssize_t i = 0; i < n; i++) {
-    out[i] = PyFloat_AsDouble(items[i]);
-    if (out[i] == -1.0 && PyErr_Occurred()) {
-      Py_DECREF(fast);
-      return -1;
-    }
-  }
-  Py_DECREF(fast);
-  return 0;
-}
-
-static PyObject *float_tuple(const double *x, Py_ssize_t n) {
-  PyObject *t = PyTuple_New(n);
-  if (t == NULL) return NULL;
-  for (Py_ssize_t i = 0; i < n; i++) {
-    PyObject *f = PyFloat_FromDouble(x[i]);
-    if (f == NULL) {
-      Py_DECREF(t);
-      return NULL;
-    }
-    PyTuple_SET_ITEM(t, i, f);
-  }
-  return t;
-}
 
 static void exp9(double x, double y, double z, double *e) {
   double a2 = x * x + y * y + z * z, A, B;

@@ -5,40 +5,7 @@
 #include <Python.h>
 #include <math.h>
 
-static int read_floats(PyObject *seq, double *out, Py_ssize_t n, const char *name) {
-  PyObject *fast = PySequence_Fast(seq, name);
-  if (fast == NULL) return -1;
-  if (PySequence_Fast_GET_SIZE(fast) != n) {
-    PyErr_Format(PyExc_ValueError, "%s: expected %zd values, got %zd", name, n,
-                 PySequence_Fast_GET_SIZE(fast));
-    Py_DECREF(fast);
-    return -1;
-  }
-  PyObject **items = PySequence_Fast_ITEMS(fast);
-  for (Py_ssize_t i = 0; i < n; i++) {
-    out[i] = PyFloat_AsDouble(items[i]);
-    if (out[i] == -1.0 && PyErr_Occurred()) {
-      Py_DECREF(fast);
-      return -1;
-    }
-  }
-  Py_DECREF(fast);
-  return 0;
-}
-
-static PyObject *float_tuple(const double *x, Py_ssize_t n) {
-  PyObject *t = PyTuple_New(n);
-  if (t == NULL) return NULL;
-  for (Py_ssize_t i = 0; i < n; i++) {
-    PyObject *f = PyFloat_FromDouble(x[i]);
-    if (f == NULL) {
-      Py_DECREF(t);
-      return NULL;
-    }
-    PyTuple_SET_ITEM(t, i, f);
-  }
-  return t;
-}
+#include "_floats.h" /* navigation/_floats.h */
 
 /* The increments of one interval: now[10] always, out[12] (delta_theta, delta_v, delta_r,
  * rate) when has_prev. */
