@@ -30,9 +30,9 @@ from .execute import (
     RunFn,
     RunOptions,
     _mujoco_log,
-    _short,
     _write_run_dir,
     error_record,
+    ray_dispatch,
     ray_session,
     run_one,
 )
@@ -161,34 +161,15 @@ def _ray_chunks(
     fn: RunFn,
     tick: Callable[[], None] | None,
 ) -> None:
-    """``execute._ray_loop`` over chunks: at most ``capacity`` chunks in flight."""
-    import ray
-    from ray.exceptions import RayError
+    """``execute._ray_loop`` over chunks: at most ``capacity`` chunks in flight; a chunk
+    Ray could not run (the worker died twice) loses every run of it to an error record."""
+
+    def records(recs: list[Record]) -> None:
+        for rec in recs:
+            on_record(rec)
+
+    def lost(chunk: list[RunSpec], msg: str) -> None:
+        records([error_record(spec, msg) for spec in chunk])
 
     # One CPU per task, so one thread per batch: the workers already fill the CPUs.
-    task = ray.remote(num_cpus=1, max_retries=1, retry_exceptions=False)(run_chunk)
-    todo = iter(todo_chunks)
-    pending: dict[Any, list[RunSpec]] = {}
-    while True:
-        while len(pending) < capacity:
-            chunk = next(todo, None)
-            if chunk is None:
-                break
-            pending[task.remote(chunk, opts, fn, 1)] = chunk
-        if not pending:
-            return
-        refs = list(pending)
-        done, _ = ray.wait(refs, num_returns=1, timeout=0.5)
-        if done:
-            done, _ = ray.wait(refs, num_returns=len(refs), timeout=0)
-        for ref in done:
-            chunk = pending.pop(ref)
-            try:
-                recs = ray.get(ref)
-            except RayError as exc:  # the worker died twice: every run of its chunk is lost
-                msg = f"{type(exc).__name__}: {_short(str(exc))}"
-                recs = [error_record(spec, msg) for spec in chunk]
-            for rec in recs:
-                on_record(rec)
-        if tick is not None:
-            tick()
+    ray_dispatch(todo_chunks, run_chunk, (opts, fn, 1), capacity, records, lost, tick)

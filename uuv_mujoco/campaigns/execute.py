@@ -184,18 +184,36 @@ def _ray_loop(
     fn: RunFn,
     tick: Callable[[], None] | None,
 ) -> None:
+    ray_dispatch(
+        specs, fn, (opts,), capacity, on_record,
+        lambda spec, msg: on_record(error_record(spec, msg)), tick,
+    )  # fmt: skip
+
+
+def ray_dispatch(
+    items: Sequence[Any],
+    fn: Callable[..., Any],
+    args: tuple[Any, ...],
+    capacity: int,
+    on_result: Callable[[Any], None],
+    on_error: Callable[[Any, str], None],
+    tick: Callable[[], None] | None,
+) -> None:
+    """``fn(item, *args)`` as Ray tasks, at most ``capacity`` in flight; each result goes to
+    ``on_result`` as it comes, and a task Ray could not run (the worker died twice) to
+    ``on_error(item, message)``."""
     import ray
     from ray.exceptions import RayError
 
     task = ray.remote(num_cpus=1, max_retries=1, retry_exceptions=False)(fn)
-    todo = iter(specs)
-    pending: dict[Any, RunSpec] = {}
+    todo = iter(items)
+    pending: dict[Any, Any] = {}
     while True:
         while len(pending) < capacity:
-            spec = next(todo, None)
-            if spec is None:
+            item = next(todo, None)
+            if item is None:
                 break
-            pending[task.remote(spec, opts)] = spec
+            pending[task.remote(item, *args)] = item
         if not pending:
             return
         refs = list(pending)
@@ -203,12 +221,13 @@ def _ray_loop(
         if done:  # take every finished one at once: one wait per record is slow at scale
             done, _ = ray.wait(refs, num_returns=len(refs), timeout=0)
         for ref in done:
-            spec = pending.pop(ref)
+            item = pending.pop(ref)
             try:
-                rec = ray.get(ref)
-            except RayError as exc:  # the worker died twice, or the task could not run
-                rec = error_record(spec, f"{type(exc).__name__}: {_short(str(exc))}")
-            on_record(rec)
+                result = ray.get(ref)
+            except RayError as exc:
+                on_error(item, f"{type(exc).__name__}: {_short(str(exc))}")
+                continue
+            on_result(result)
         if tick is not None:
             tick()
 

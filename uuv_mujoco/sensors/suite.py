@@ -73,7 +73,6 @@ class _Schedule:
         self.at = (math.floor((t + self.tol) / self.period) + 1) * self.period - self.tol
 
 
-_NAN3 = (math.nan, math.nan, math.nan)
 Vec3 = tuple[float, float, float]
 
 # Builds a NamedTuple from a tuple of its fields, the same object as ``Cls(*fields)`` without
