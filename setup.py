@@ -67,17 +67,35 @@ setup(
             extra_compile_args=[*KERNEL_ARGS, "-pthread"],
             extra_link_args=[f"-l:{LIBMUJOCO}", "-pthread"],
         ),
+        # One control period of N vehicles' autopilot, beside its numpy oracle (control.batched).
+        Extension(
+            "control._autopilot",
+            sources=["control/_autopilot.c"],
+            extra_compile_args=KERNEL_ARGS,
+        ),
         Extension(
             "navigation._ins",
             sources=["navigation/_ins.c"],
-            depends=["navigation/_floats.h"],
+            depends=["navigation/_floats.h", "navigation/_ins_predict.h"],
             extra_compile_args=KERNEL_ARGS,
         ),
         Extension(
             "uuv_mujoco.sensors._imu",
             sources=["uuv_mujoco/sensors/_imu.c"],
             include_dirs=["navigation"],  # _floats.h, shared with navigation._ins
-            depends=["navigation/_floats.h"],
+            depends=["navigation/_floats.h", "uuv_mujoco/sensors/_imu_increment.h"],
+            extra_compile_args=KERNEL_ARGS,
+        ),
+        # The navigation loop's IMU-only step: the two kernels above, through their headers.
+        Extension(
+            "uuv_mujoco.mission._imu_step",
+            sources=["uuv_mujoco/mission/_imu_step.c"],
+            include_dirs=["navigation", "uuv_mujoco/sensors"],
+            depends=[
+                "navigation/_floats.h",
+                "navigation/_ins_predict.h",
+                "uuv_mujoco/sensors/_imu_increment.h",
+            ],
             extra_compile_args=KERNEL_ARGS,
         ),
     ],

@@ -217,6 +217,16 @@ class LOSGuidance:
         pts = (start[:3], *self.waypoints)
         self._segments = [_Segment(pts[i], pts[i + 1]) for i in range(len(self.waypoints))]
 
+    def hold(self, yaw: int, pitch: int) -> None:
+        """Anti-windup for ILOS/ALOS: the directions (+1, -1, 0) in which the yaw and pitch
+        moments could not be given (``control.allocation.Allocation.saturated``). The law's
+        states then do not move the way that would ask for more of that moment: a larger
+        horizontal state lowers psi_d (asks for a negative yaw moment), a larger vertical one
+        raises theta_d (a positive pitch moment)."""
+        if self._law is not None:
+            self._law.hold_h = -yaw
+            self._law.hold_v = pitch
+
     @property
     def active_waypoint(self) -> tuple[float, float, float]:
         return self.waypoints[self.index]

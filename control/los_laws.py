@@ -114,6 +114,8 @@ class _Law:
         "gain_h",
         "gain_v",
         "h",
+        "hold_h",
+        "hold_v",
         "on_switch",
         "v",
     )
@@ -138,10 +140,23 @@ class _Law:
         self._h_max, self._v_max = self._state_bounds()
         self.h = 0.0
         self.v = 0.0
+        # Anti-windup (control.allocation): +1 (-1) stops h (v) from growing (shrinking),
+        # the direction the actuators cannot follow; 0 lets it move. Set by the caller.
+        self.hold_h = 0
+        self.hold_v = 0
 
     def reset(self) -> None:
         self.h = 0.0
         self.v = 0.0
+        self.hold_h = 0
+        self.hold_v = 0
+
+    def _advance(self, h: float, v: float) -> None:
+        """Take the stepped states (h, v), except where they move against a hold."""
+        if not (self.hold_h and (h - self.h) * self.hold_h > 0.0):
+            self.h = h
+        if not (self.hold_v and (v - self.v) * self.hold_v > 0.0):
+            self.v = v
 
     def _state_bounds(self) -> tuple[float, float]:
         """The projection bounds on ``h``, ``v`` that keep beta_hat, alpha_hat in bounds."""
@@ -204,9 +219,8 @@ class ILOSLaw(_Law):
         dv = self.delta_v
         eh = ye + self.gain_h * self.h
         ev = ze + self.gain_v * self.v
-        if adapt_h:
-            self.h = _clamp(self.h + dt * dh * ye / (eh * eh + dh * dh), self._h_max)
-        self.v = _clamp(self.v + dt * dv * ze / (ev * ev + dv * dv), self._v_max)
+        h = _clamp(self.h + dt * dh * ye / (eh * eh + dh * dh), self._h_max) if adapt_h else self.h
+        self._advance(h, _clamp(self.v + dt * dv * ze / (ev * ev + dv * dv), self._v_max))
         return math.atan(eh / dh), math.atan(ev / dv)
 
     def _ratios(self) -> tuple[float, float]:
@@ -243,11 +257,12 @@ class ALOSLaw(_Law):
         dv = self.delta_v
         a_h = self.h + math.atan(ye / dh)
         a_v = self.v + math.atan(ze / dv)
+        h = self.h
         if adapt_h:
             rate = self.gain_h * dh / math.sqrt(dh * dh + ye * ye) * ye
-            self.h = _clamp(self.h + dt * rate, self._h_max)
+            h = _clamp(self.h + dt * rate, self._h_max)
         rate = self.gain_v * dv / math.sqrt(dv * dv + ze * ze) * ze
-        self.v = _clamp(self.v + dt * rate, self._v_max)
+        self._advance(h, _clamp(self.v + dt * rate, self._v_max))
         return a_h, a_v
 
     def _ratios(self) -> tuple[float, float]:

@@ -21,8 +21,8 @@ from uuv_mujoco.paths import uuv_xml
 
 HARBOUR = """
 <mujoco model="my harbour">
-  <!-- The vehicle's buoyancy is set for g = 9.8 (W = B = 185 x 9.8 N): keep it. -->
-  <option timestep="0.01" integrator="RK4" gravity="0 0 -9.8"/>
+  <!-- MuJoCo's default gravity (9.81): the vehicle's buoyancy rho V |g| follows it. -->
+  <option timestep="0.01" integrator="RK4"/>
   <worldbody>
     <light pos="0 0 10" dir="0 0 -1"/>
     <geom name="floor" type="plane" size="50 50 0.1" pos="0 0 -20" rgba="0.7 0.65 0.5 1"/>

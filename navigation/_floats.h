@@ -43,4 +43,17 @@ static inline PyObject *float_tuple(const double *x, Py_ssize_t n) {
   return t;
 }
 
+/* Appends n floats to a list; -1 with an exception set. */
+static inline int append_floats(PyObject *list, const double *x, Py_ssize_t n) {
+  for (Py_ssize_t i = 0; i < n; i++) {
+    PyObject *f = PyFloat_FromDouble(x[i]);
+    if (f == NULL || PyList_Append(list, f) < 0) {
+      Py_XDECREF(f);
+      return -1;
+    }
+    Py_DECREF(f);
+  }
+  return 0;
+}
+
 #endif

@@ -10,38 +10,7 @@
 #include <string.h>
 
 #include "_floats.h"
-
-/* Below this angle^2 the Rodrigues coefficients use their series (as navigation.mat9). */
-#define SMALL_ANGLE2 1e-4
-
-static void exp9(double x, double y, double z, double *e) {
-  double a2 = x * x + y * y + z * z, A, B;
-  if (a2 < SMALL_ANGLE2) {
-    A = 1.0 - a2 / 6.0 + a2 * a2 / 120.0;
-    B = 0.5 - a2 / 24.0 + a2 * a2 / 720.0;
-  } else {
-    double a = sqrt(a2);
-    A = sin(a) / a;
-    double s = sin(0.5 * a);
-    B = 2.0 * s * s / a2;
-  }
-  double bxy = B * x * y, bxz = B * x * z, byz = B * y * z;
-  e[0] = 1.0 - B * (y * y + z * z);
-  e[1] = bxy - A * z;
-  e[2] = bxz + A * y;
-  e[3] = bxy + A * z;
-  e[4] = 1.0 - B * (x * x + z * z);
-  e[5] = byz - A * x;
-  e[6] = bxz - A * y;
-  e[7] = byz + A * x;
-  e[8] = 1.0 - B * (x * x + y * y);
-}
-
-static void mul9(const double *r, const double *e, double *out) {
-  for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++)
-      out[3 * i + j] = r[3 * i] * e[j] + r[3 * i + 1] * e[3 + j] + r[3 * i + 2] * e[6 + j];
-}
+#include "_ins_predict.h" /* exp9, mul9, ins_predict */
 
 /* predict(p, v, R, bg, ba, delta_theta, delta_v, delta_r or None, dt, gdt, hist)
  *   -> (p', v', R', delta_theta corrected, R'^T v', Euler of R'); appends R (9) and a = R dv
@@ -67,38 +36,9 @@ static PyObject *predict(PyObject *self, PyObject *const *args, Py_ssize_t nargs
     PyErr_SetString(PyExc_TypeError, "predict: hist must be a list");
     return NULL;
   }
-  double x = th[0] - bg[0] * dt, y = th[1] - bg[1] * dt, z = th[2] - bg[2] * dt;
-  double ux = dv[0] - ba[0] * dt, uy = dv[1] - ba[1] * dt, uz = dv[2] - ba[2] * dt;
-  double a[3] = {R[0] * ux + R[1] * uy + R[2] * uz, R[3] * ux + R[4] * uy + R[5] * uz,
-                 R[6] * ux + R[7] * uy + R[8] * uz};
-  double w[3] = {v[0] + a[0], v[1] + a[1], v[2] + a[2] + gdt};
-  double h = 0.5 * dt, pn[3];
-  if (!has_dr) {
-    for (int i = 0; i < 3; i++) pn[i] = p[i] + h * (v[i] + w[i]);
-  } else {
-    double hh = h * dt;
-    double qx = dr[0] - ba[0] * hh, qy = dr[1] - ba[1] * hh, qz = dr[2] - ba[2] * hh;
-    pn[0] = p[0] + v[0] * dt + R[0] * qx + R[1] * qy + R[2] * qz;
-    pn[1] = p[1] + v[1] * dt + R[3] * qx + R[4] * qy + R[5] * qz;
-    pn[2] = p[2] + v[2] * dt + R[6] * qx + R[7] * qy + R[8] * qz + h * gdt;
-  }
-  double e[9], Rn[9], dth[3] = {x, y, z};
-  exp9(x, y, z, e);
-  mul9(R, e, Rn);
-  for (int i = 0; i < 12; i++) {
-    PyObject *f = PyFloat_FromDouble(i < 9 ? R[i] : a[i - 9]);
-    if (f == NULL || PyList_Append(hist, f) < 0) {
-      Py_XDECREF(f);
-      return NULL;
-    }
-    Py_DECREF(f);
-  }
-  /* The estimate a control loop reads (ErrorStateEKF.navigation_state): R'^T v', ZYX Euler. */
-  double body[3] = {Rn[0] * w[0] + Rn[3] * w[1] + Rn[6] * w[2],
-                    Rn[1] * w[0] + Rn[4] * w[1] + Rn[7] * w[2],
-                    Rn[2] * w[0] + Rn[5] * w[1] + Rn[8] * w[2]};
-  double euler[3] = {atan2(Rn[7], Rn[8]), -asin(fmax(-1.0, fmin(1.0, Rn[6]))),
-                     atan2(Rn[3], Rn[0])};
+  double pn[3], w[3], Rn[9], dth[3], a[3], body[3], euler[3];
+  ins_predict(p, v, R, bg, ba, th, dv, has_dr ? dr : NULL, dt, gdt, pn, w, Rn, dth, a, body, euler);
+  if (append_floats(hist, R, 9) || append_floats(hist, a, 3)) return NULL;
   PyObject *out = PyTuple_New(6);
   if (out == NULL) return NULL;
   const double *parts[6] = {pn, w, Rn, dth, body, euler};

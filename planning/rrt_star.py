@@ -26,7 +26,7 @@ import numpy as np
 
 from planning.nn import GridIndex
 from planning.planner import Planner, SampleStream
-from planning.problem import PlanningProblem, PlanResult, PlanStats
+from planning.problem import PlanningProblem, PlanResult, PlanStats, Tree
 from planning.sampling import Sampler
 
 BATCH = 64  # samples drawn ahead
@@ -74,7 +74,15 @@ class RRTStar(Planner):
             raise ValueError("path_bias must be in [0, 1)")
         self.path_bias, self.path_sigma = float(path_bias), path_sigma
 
-    def solve(self, problem: PlanningProblem, rng: np.random.Generator | None = None) -> PlanResult:
+    def solve(
+        self,
+        problem: PlanningProblem,
+        rng: np.random.Generator | None = None,
+        tree: Tree | None = None,
+    ) -> PlanResult:
+        """Plan; with ``tree`` (a result's tree rooted at this problem's start, every edge
+        valid for this problem: the same World and clearance) grow it on instead of a new one.
+        """
         rng = rng if rng is not None else np.random.default_rng(0)
         t0 = time.perf_counter()
         checker = problem.checker
@@ -114,6 +122,7 @@ class RRTStar(Planner):
         best = math.inf
         it = 0
         steer, tilt, hypot, informed = self.steer, self.tilt, math.hypot, self.informed
+        clock = time.perf_counter
         ancestors = self.ancestors
 
         def add_node(x: float, y: float, z: float, parent: int, cost: float) -> int:
@@ -148,8 +157,28 @@ class RRTStar(Planner):
         def best_path() -> np.ndarray | None:
             return None if goal_idx < 0 else self.extract_path(nn.P, parents, goal_idx)
 
+        if tree is not None and tree.costs is not None:  # its nodes keep their indices
+            if not np.array_equal(tree.nodes[0], problem.start):
+                raise ValueError("the tree to grow on is not rooted at the start")
+            # Rewiring gives nodes later parents: every node first, then the links.
+            for xi, yi, zi in tree.nodes[1:].tolist():
+                nn.add(xi, yi, zi)
+            m = len(tree.nodes)
+            if m > len(parents):
+                grow = m - len(parents)
+                parents = np.concatenate([parents, np.full(grow, -1, dtype=np.int64)])
+                costs = np.concatenate([costs, np.zeros(grow)])
+            parents[:m], costs[:m] = tree.parents, tree.costs
+            children.extend([] for _ in range(m - 1))
+            for i in range(1, m):
+                children[int(tree.parents[i])].append(i)
         stream = SampleStream(sampler, nn, BATCH, best_path)
-        while it < it_end and time.perf_counter() < t_end:
+        # The clock is read at each iteration and before each collision check within one (the
+        # parent's, the ancestors', the rewires'): an iteration near a mapped field made up to
+        # 35. Past the deadline the iteration ends with what it has (the new node joins on
+        # the valid edge found so far; rewiring only lowers costs). A deadline that does not
+        # bind changes nothing: with max_iterations binding first, the same tree.
+        while it < it_end and clock() < t_end:
             it += 1
             xr, yr, zr, i_near = stream.next(best if informed else math.inf)
             xn, yn, zn = px[i_near], py[i_near], pz[i_near]
@@ -173,7 +202,7 @@ class RRTStar(Planner):
             blocked: list[int] = []
             # Cheapest valid parent first; stop at the first that works (delayed checking).
             j = int(via.argmin())
-            while via[j] < c_new:
+            while via[j] < c_new and clock() < t_end:
                 i = int(nbr[j])
                 xi, yi, zi = px[i], py[i], pz[i]
                 if abs(z - zi) <= tan_pitch * hypot(x - xi, y - yi) and free(xi, yi, zi, x, y, z):
@@ -192,6 +221,7 @@ class RRTStar(Planner):
                 if (
                     c_q >= c_new
                     or abs(z - zq) > tan_pitch * hypot(x - xq, y - yq)
+                    or clock() >= t_end
                     or not free(xq, yq, zq, x, y, z)
                 ):
                     break
@@ -210,8 +240,11 @@ class RRTStar(Planner):
                 if abs(zi - z) > tan_pitch * hypot(xi - x, yi - y):
                     continue
                 # The edge to i_near was checked on the way in (segments are symmetric).
-                if i != i_near and not free(x, y, z, xi, yi, zi):
-                    continue
+                if i != i_near:
+                    if clock() >= t_end:
+                        break
+                    if not free(x, y, z, xi, yi, zi):
+                        continue
                 reparent(i, i_new, c_i)
             # The goal joins the tree as a node, so later rewiring keeps improving it.
             if goal_idx < 0:

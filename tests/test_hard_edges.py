@@ -224,8 +224,8 @@ def test_min_clearance_uses_the_hulls_bounding_sphere(tmp_path: Path) -> None:
             ("current.velocity_ned[1]", "10"),
         ),
         (
-            ("seed = 1", "seed = 1\n[vehicle]\noverrides.hydro_weight = -1e300"),
-            ("vehicle.overrides.hydro_weight", "[0, 1e+08]"),
+            ("seed = 1", "seed = 1\n[vehicle]\noverrides.hydro_volume = -1e300"),
+            ("vehicle.overrides.hydro_volume", "[0, 1e+06]"),
         ),
         (("seed = 1", "seed = 1\n[surge]\ncruise_speed = 1e300"), ("surge.cruise_speed", "10")),
         (

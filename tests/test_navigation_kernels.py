@@ -16,6 +16,7 @@ from navigation.eskf_transition import (
 )
 from navigation.ins_mechanisation import predict_python
 from uuv_mujoco.mission import run_mission
+from uuv_mujoco.mission.imu_step import imu_step_python
 from uuv_mujoco.paths import default_scenario
 from uuv_mujoco.scenario import load_scenario
 from uuv_mujoco.sensors import imu_increment
@@ -231,6 +232,7 @@ def test_an_ekf_mission_on_the_oracles_flies_the_same(monkeypatch) -> None:
     monkeypatch.setattr("navigation.eskf._predict", predict_python)
     monkeypatch.setattr("uuv_mujoco.sensors.imu.increment", increment_python)
     monkeypatch.setattr("uuv_mujoco.sensors.imu.increment_record", increment_record_python)
+    monkeypatch.setattr("uuv_mujoco.mission.imu_step.imu_step", imu_step_python)
     monkeypatch.setattr("navigation.eskf_updates.update_scalar", eskf_gain.update_scalar_python)
     monkeypatch.setattr("navigation.eskf_updates.update_vector3", eskf_gain.update_vector3_python)
     monkeypatch.setattr("navigation.eskf.assemble_transition", assemble_transition_python)

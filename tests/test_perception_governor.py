@@ -151,8 +151,12 @@ def test_a_vehicle_facing_away_crawls_until_its_fan_has_seen_the_way() -> None:
     turned = int(np.argmax(~facing_away))
     assert np.max(u[(x < x[turned] + 5.0) & (t > t[turned])]) < 0.3
     assert np.max(u[x > x[turned] + 8.0]) > 0.65
-    _, u0, psi0 = (off.log.column(k) for k in ("t", "u", "psi"))
-    assert np.max(u0[np.cos(psi0) < 0.0]) > 0.4  # without it: at speed, blind
+    t0, u0, psi0, x0 = (off.log.column(k) for k in ("t", "u", "psi", "x"))
+    # Without it: the turn at the turn crawl (the way on is more than 45 deg off the
+    # heading; replanning.TURN_SLOW_DEG), then at speed over the 5 m the fan has not seen.
+    assert np.max(u0[np.cos(psi0) < -0.5]) < 0.3
+    back = int(np.argmax(np.cos(psi0) >= 0.0))
+    assert np.max(u0[(x0 < x0[back] + 5.0) & (t0 > t0[back])]) > 0.4  # at speed, blind
 
 
 def test_the_governor_and_the_fan_pitch_limit_are_perception_keys() -> None:

@@ -295,6 +295,8 @@ def test_models_are_found_after_a_non_editable_install(tmp_path: Path) -> None:
         "from uuv_mujoco.sensors import imu_increment as i\n"
         "assert n.KERNEL == i.KERNEL == 'c', (n.KERNEL, i.KERNEL)\n"
         "assert n.predict.__module__ == 'navigation._ins', n.predict.__module__\n"
+        "from uuv_mujoco.mission import imu_step as m\n"
+        "assert m.KERNEL == 'c', m.KERNEL\n"
         "from uuv_mujoco.vehicle import Simulator\n"
         "from uuv_mujoco.vehicle.batch import BatchSimulator\n"
         "b = BatchSimulator([Simulator(), Simulator()], nthread=2)\n"

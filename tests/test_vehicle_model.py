@@ -55,7 +55,7 @@ def test_mjcf_coefficients_equal_the_papers() -> None:
     assert (Xu, Yv, Zw, Mq, Nr) == (70, 100, 100, 50, 50)
     Xuu, Yvv, Zww, _, Mqq, Nrr = num("hydro_damping_quadratic")
     assert (Xuu, Yvv, Zww, Mqq, Nrr) == (100, 200, 200, 100, 100)
-    assert num("hydro_weight") == num("hydro_buoyancy") == [1813]
+    assert num("hydro_density") == [1025] and num("hydro_volume") == [185 / 1025]
     assert num("hydro_z_gravity") == num("hydro_z_buoyancy") == [0.01]
     # The body carries rigid plus rotational added inertia: m55 = m66 = 80 (the plugin checks).
     inertia = m.body("hull").inertia

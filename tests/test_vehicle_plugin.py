@@ -78,8 +78,9 @@ def test_plain_mjcf_without_armature_matches_the_kernel_given_its_armature() -> 
     out = np.zeros(model.nv)
     current, external = [0.3, -0.2, 0.1], [0.0, 0.0, 0.0]
     surge = model.actuator("surge_force").id
+    g = float(np.linalg.norm(model.opt.gravity))  # uuv.xml sets none: MuJoCo's 9.81
     kernel = make_kernel_6dof(
-        params, 9.8, memoryview(oracle.qpos), memoryview(oracle.qvel), memoryview(out),
+        params, g, memoryview(oracle.qpos), memoryview(oracle.qvel), memoryview(out),
         lambda: min(max(float(oracle.ctrl[surge]), -800.0), 800.0), current, external,
         armature=0.0,
     )  # fmt: skip
@@ -176,8 +177,8 @@ def test_rollout_threads_are_bit_identical_to_sequential_stepping() -> None:
 
 def test_init_errors_name_the_plugin_and_the_problem() -> None:
     spec = mujoco.MjSpec.from_file(str(uuv_xml()))
-    spec.delete(spec.numeric("hydro_buoyancy"))
-    with pytest.raises(ValueError, match=r"uuv\.hydrodynamics: the model has no numeric 'hydro_b"):
+    spec.delete(spec.numeric("hydro_volume"))
+    with pytest.raises(ValueError, match=r"uuv\.hydrodynamics: the model has no numeric 'hydro_v"):
         spec.compile()
     spec = mujoco.MjSpec.from_file(str(uuv_xml()))
     spec.body("hull").inertia = [3.2, 40.0, 40.0]  # the rotational added inertia left out
@@ -223,8 +224,8 @@ def test_non_finite_coefficients_and_current_are_refused_at_load(text: str) -> N
     with pytest.raises(ValueError, match=r"current='0 .*', expected three finite numbers"):
         spec.compile()
     spec = mujoco.MjSpec.from_file(str(uuv_xml()))
-    spec.numeric("hydro_buoyancy").data = [float(text)]
-    with pytest.raises(ValueError, match=r"numeric 'hydro_buoyancy'\[0\]"):
+    spec.numeric("hydro_volume").data = [float(text)]
+    with pytest.raises(ValueError, match=r"numeric 'hydro_volume'\[0\]"):
         spec.compile()
 
 

@@ -233,6 +233,10 @@ def cmd_step_response(args: argparse.Namespace) -> int:
     from .studies.plots import plot_step_responses
 
     out = _out(args, "runs/step-response")
+    if args.vehicle == "remus100":  # on fins, from its cruise speed
+        from .studies.remus_study import write_study
+
+        return write_study(out, args.surge_speed, args.quiet, not args.no_missions) and EXIT_OK
     result = cs.study(
         dof=args.dof, surge_speed=args.surge_speed, with_missions=not args.no_missions
     )
@@ -358,7 +362,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     st = sub.add_parser("step-response", help="the paper's FLC vs PD step response (Table 2)")
     st.add_argument("--dof", type=int, choices=(5, 6), default=5)
-    st.add_argument("--surge-speed", type=float, default=0.0, help="m/s; 0 = surge off")
+    st.add_argument("--surge-speed", type=float, default=0.0, help="m/s; 0 = off (remus: 2)")
+    st.add_argument("--vehicle", choices=("uuv", "remus100"), default="uuv",
+                    help="remus100: FLC, paper PD, tuned PD on fins")  # fmt: skip
     st.add_argument("--no-missions", action="store_true", help="skip the bundled missions")
     common(st)
     st.set_defaults(fn=cmd_step_response)

@@ -14,6 +14,7 @@ qvel = [xdot, ydot, zdot, psidot, thetadot] are already in the paper's frame.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -121,6 +122,35 @@ def body_velocity_5dof(qvel: tuple[float, ...], theta: float, psi: float) -> tup
     v = -sp * xd + cp * yd
     w = cp * st * xd + sp * st * yd + ct * zd
     return u, v, w, -st * psid, thd, ct * psid
+
+
+def state_6dof_from_free_joint(qpos: Sequence[float], qvel: Sequence[float]) -> tuple[float, ...]:
+    """(x, y, z, phi, theta, psi, u, v, w, p, q, r), NED/ZYX/FRD, of a free joint's qpos (7)
+    and qvel (6), in plain floats (one call per control step): with T = diag(1, -1, -1),
+    R_nb = T R_mj T, nu1 = T R_mj^T v_mj and omega_b = T omega_mj. ``rotation_ned_from_quat_mj``
+    and ``euler_from_rotation_ned`` are the numpy reference."""
+    px, py, pz, w, x, y, z = qpos
+    vx, vy, vz, ox, oy, oz = qvel
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    r00, r01, r02 = 1 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)
+    r10, r11, r12 = s * (x * y + w * z), 1 - s * (x * x + z * z), s * (y * z - w * x)
+    r20, r21, r22 = s * (x * z - w * y), s * (y * z + w * x), 1 - s * (x * x + y * y)
+    st = max(-1.0, min(1.0, r20))  # -R_nb[2, 0] = R_mj[2, 0]
+    phi, theta, psi = math.atan2(r21, r22), math.asin(st), math.atan2(-r10, r00)
+    u = r00 * vx + r10 * vy + r20 * vz
+    v = -(r01 * vx + r11 * vy + r21 * vz)
+    w_ = -(r02 * vx + r12 * vy + r22 * vz)
+    return px, -py, -pz, phi, theta, psi, u, v, w_, ox, -oy, -oz
+
+
+def surge_from_free_joint(quat: Sequence[float], vel: Sequence[float]) -> float:
+    """u: the body x axis (FLU x = FRD x) against the world-axes velocity of a free joint."""
+    w, x, y, z = quat
+    return (
+        (1.0 - 2.0 * (y * y + z * z)) * vel[0]
+        + 2.0 * (x * y + w * z) * vel[1]
+        + 2.0 * (x * z - w * y) * vel[2]
+    )
 
 
 def ned_positions_to_viewer(points: np.ndarray) -> np.ndarray:

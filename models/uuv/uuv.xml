@@ -7,7 +7,9 @@
 <mujoco model="uuv">
   <compiler angle="radian" meshdir="assets" autolimits="true"/>
 
-  <option timestep="0.01" integrator="RK4" gravity="0 0 -9.8"/>
+  <!-- No gravity here: the buoyancy is rho V |g| with the scene's own gravity, so the hull is
+       neutral in any scene (uuv_mujoco's paper runs set the paper's 9.8). -->
+  <option timestep="0.01" integrator="RK4"/>
 
   <!-- The hydrodynamics (added mass, damping, buoyancy, restoring moment, current) as an
        engine plugin: `import mujoco` loads it once uuv-mujoco is installed. Its config:
@@ -43,9 +45,10 @@
     <numeric name="hydro_damping_linear" data="70 100 100 10 50 50"/>
     <!-- Quadratic damping Xuu Yvv Zww Kpp Mqq Nrr [kg/m, kg m^2]. -->
     <numeric name="hydro_damping_quadratic" data="100 200 200 10 100 100"/>
-    <!-- Weight W and buoyancy B [N]. -->
-    <numeric name="hydro_weight" data="1813"/>
-    <numeric name="hydro_buoyancy" data="1813"/>
+    <!-- Water density [kg/m^3] and displaced volume (185/1025) [m^3]: B = rho |g| V with the
+         model's gravity, W = m |g|; neutral (W = B = 1813 N at the paper's g = 9.8). -->
+    <numeric name="hydro_density" data="1025"/>
+    <numeric name="hydro_volume" data="0.18048780487804877"/>
     <!-- Centre of gravity and of buoyancy below the body origin, paper's values [m]. -->
     <numeric name="hydro_z_gravity" data="0.01"/>
     <numeric name="hydro_z_buoyancy" data="0.01"/>

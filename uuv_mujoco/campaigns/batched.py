@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..errors import UserInputError
 from ..mission import run_missions
 from ..scenario import scenario_from_dict
 from ..scenario.errors import one_line
@@ -58,6 +59,25 @@ def check_batch(batch: object) -> int | None:
     if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
         raise ValueError(f"batch: must be a whole number >= 1, got {batch!r}")
     return batch
+
+
+def batch_for(specs: Sequence[RunSpec], batch: int | None) -> int | None:
+    """``batch`` for these runs: the batched flights fly the uuv only (BatchSimulator), so a
+    campaign with another vehicle runs one run per task by default, and refuses K > 1."""
+    others = sorted({m for s in specs if (m := vehicle_model(s)) != "uuv"})
+    if not others:
+        return batch
+    if batch is not None and batch > 1:
+        raise UserInputError(
+            f"--batch {batch}: the batched flights fly the uuv only, and this campaign flies "
+            f"{', '.join(others)} (leave --batch out, or --batch 1: one run per task)"
+        )
+    return 1
+
+
+def vehicle_model(spec: RunSpec) -> str:
+    vehicle = spec.data.get("vehicle")
+    return str(vehicle.get("model", "uuv")) if isinstance(vehicle, dict) else "uuv"
 
 
 def _base_record(spec: RunSpec) -> Record:

@@ -35,9 +35,12 @@ def _campaign(runs: int | None) -> Campaign:
 
 def _parts(campaign: Campaign, batch: int) -> dict[str, float]:
     """Seconds per run of each part, in this process: alone (run_mission's steps), and the
-    flights batched by ``batch`` on 1 thread and on 2."""
+    flights batched by ``batch`` on 1 thread and on 2, each through ``Flight.step``
+    (``fly_batch``, the path before the fast one) and through ``fly_fast`` (what
+    ``run_missions`` flies them with now), interleaved chunk by chunk."""
     from planning import PlanStatus
 
+    from ..mission.batch_fast import fly_fast
     from ..mission.batch_flights import fly_batch
     from ..mission.flight import Flight, flight_result
     from ..mission.routing import plan_route
@@ -45,6 +48,7 @@ def _parts(campaign: Campaign, batch: int) -> dict[str, float]:
 
     t: dict[str, float] = dict.fromkeys(("load", "plan", "build", "fly", "score"), 0.0)
     fly_batched = [0.0, 0.0]
+    fly_fast_s = [0.0, 0.0]
     specs = list(campaign.runs)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -57,11 +61,11 @@ def _parts(campaign: Campaign, batch: int) -> dict[str, float]:
                 plan = plan_route(sc, sc.seed)
                 t2 = time.perf_counter()
                 if plan.status is PlanStatus.EXACT_SOLUTION:  # as run_mission: no plan, no flight
-                    flights.append((Flight(sc, plan), Flight(sc, plan), Flight(sc, plan)))
+                    flights.append(tuple(Flight(sc, plan) for _ in range(5)))
                 t3 = time.perf_counter()
                 t["load"] += t1 - t0
                 t["plan"] += t2 - t1
-                t["build"] += (t3 - t2) / 3
+                t["build"] += (t3 - t2) / 5
             t0 = time.perf_counter()
             for alone, *_ in flights:
                 alone.fly()
@@ -71,6 +75,9 @@ def _parts(campaign: Campaign, batch: int) -> dict[str, float]:
                 t0 = time.perf_counter()
                 fly_batch([f[threads] for f in flights], nthread=threads)
                 fly_batched[threads - 1] += time.perf_counter() - t0
+                t0 = time.perf_counter()
+                fly_fast([f[2 + threads] for f in flights], nthread=threads)
+                fly_fast_s[threads - 1] += time.perf_counter() - t0
             t0 = time.perf_counter()
             for alone, *_ in flights:
                 flight_result(alone, alone.scenario.seed)
@@ -79,6 +86,8 @@ def _parts(campaign: Campaign, batch: int) -> dict[str, float]:
     out = {f"batch_part_{k}_s": v / n for k, v in t.items()}
     out["batch_part_fly_batched_1thread_s"] = fly_batched[0] / n
     out["batch_part_fly_batched_2threads_s"] = fly_batched[1] / n
+    out["batch_part_fly_fast_1thread_s"] = fly_fast_s[0] / n
+    out["batch_part_fly_fast_2threads_s"] = fly_fast_s[1] / n
     return out
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from ..errors import UserInputError
 from ..outputs import prepare_out_dir, write_atomic
-from .batched import check_batch, execute_batched
+from .batched import batch_for, check_batch, execute_batched
 from .execute import Progress, Record, RunFn, RunOptions, execute, run_one
 from .records import LOG_NAME, RecordLog, read_records, table_rows, write_tables
 from .spec import Campaign
@@ -87,7 +87,7 @@ def run_sweep(
     batch: int | None = 1,
 ) -> SweepResult:
     """``batch``: runs per task, flown together (batched.py); None picks ``default_batch``."""
-    batch = check_batch(batch)
+    batch = batch_for(campaign.runs, check_batch(batch))
     require("pyarrow", "runs.parquet")
     if workers > 0 or address is not None:
         require("ray", "--workers N (N > 0) and --address")

@@ -25,7 +25,7 @@ from . import observation as ob
 from .navigation import navigation_scenario
 from .render import HullCamera
 from .scene_reuse import reuse_open_water
-from .world import World, actuator_ranges, nominal_params, scaled_overrides
+from .world import World, action_ranges, check_episode, check_vehicle, scaled_overrides, surge_loop
 
 FAILURES = ("contact", "left_workspace", "diverged")
 # reset(options=...) keys every environment takes: they override the constructor's ranges for
@@ -96,6 +96,7 @@ class UUVEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
+        vehicle: str = "uuv",
     ):
         if isinstance(frame_skip, bool) or not isinstance(frame_skip, int) or frame_skip < 1:
             raise ValueError(f"frame_skip: needs an integer >= 1, got {frame_skip!r}")
@@ -104,6 +105,7 @@ class UUVEnv(gym.Env[np.ndarray, np.ndarray]):
         if not isinstance(observe, str) or observe not in OBSERVE:
             raise ValueError(f"observe: one of 'truth', 'estimate', got {observe!r}")
         self.observe = observe
+        self.vehicle = check_vehicle(vehicle)
         self.frame_skip = frame_skip
         self.control_surge = bool(control_surge)
         self.randomisation = {
@@ -118,7 +120,8 @@ class UUVEnv(gym.Env[np.ndarray, np.ndarray]):
         self.weights = w if isinstance(w, ob.RewardWeights) else ob.RewardWeights(**w)
         self.render_mode = render_mode
         self._size = (int(height), int(width))
-        rows = actuator_ranges() if self.control_surge else actuator_ranges()[1:]
+        ranges = action_ranges(self.vehicle)
+        rows = ranges if self.control_surge else ranges[1:]
         # Action entry i maps [-1, 1] linearly onto [action_limits[0][i], action_limits[1][i]].
         self.action_limits = (tuple(r[0] for r in rows), tuple(r[1] for r in rows))
         n = len(rows)
@@ -166,6 +169,7 @@ class UUVEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.observe == "estimate":
             sensors_seed = int(rng.integers(2**63 - 1))
         damping, added = self._coefficient_scale(rand.get("coefficient_scale"), factors)
+        check_episode(scenario, self.vehicle, damping, added)
         base = scenario.vehicle_config()
         config = dataclasses.replace(base, overrides=scaled_overrides(base, damping, added))
         self._build_world(scenario, route, config, key)
@@ -198,14 +202,17 @@ class UUVEnv(gym.Env[np.ndarray, np.ndarray]):
         taus = [lo[i] + (a[i] + 1.0) * 0.5 * (hi[i] - lo[i]) for i in range(len(a))]
         tau1, tau5, tau6 = taus if self.control_surge else (0.0, *taus)
         sim, dt, surge, s = world.sim, world.sim.control_dt, self._surge, self._state
-        nav = self._nav
+        nav, limits = self._nav, getattr(sim, "surge_limits", None)
         ending = detail = ""
         try:
             for _ in range(self.frame_skip):
                 if self._current is not None:  # the water the hull meets now
                     sim.set_current(self._current.velocity(s.t, (s.x, s.y, s.z)))
                 if surge is not None:  # the autopilot's speed loop reads what it knows
-                    tau1 = surge.update(s.u if nav is None else self._estimate.u, dt)  # type: ignore[union-attr]
+                    u = s.u if nav is None else self._estimate.u  # type: ignore[union-attr]
+                    if limits is not None:  # on fins: the rpm limit at this speed
+                        surge.tau_min, surge.tau_max = limits(u)
+                    tau1 = surge.update(u, dt)
                 sim.step(tau1, tau5, tau6)
                 s = sim.state()
                 if nav is not None:  # every control step, as a mission's navigation loop
@@ -306,12 +313,7 @@ class UUVEnv(gym.Env[np.ndarray, np.ndarray]):
         self._nav_guidance = None
         if self.observe == "estimate":
             self._nav_guidance = sc.guidance.build(world.points[1:], world.points[0], dt)
-        self._surge = None
-        if not self.control_surge:
-            p = nominal_params(base)  # the loop knows the nominal drag, not the drawn one
-            lo, hi = world.sim.ctrl_range[0]
-            xu, xuu = p.damping_linear[0], p.damping_quadratic[0]
-            self._surge = sc.surge.build(tau_min=float(lo), tau_max=float(hi), xu=xu, xuu=xuu)
+        self._surge = None if self.control_surge else surge_loop(sc, world.sim, base)
         self._remaining = world.length
 
     def _set_current(
@@ -413,7 +415,8 @@ def _append_tables(cls: type) -> type:
         "\n    Observation (float32, Box(-1, 1)): each entry clip(value / scale, -1, 1).\n\n"
         + ob.observation_table()
         + "\n\n    Action (Box(-1, 1)): [tau5 pitch, tau6 yaw] mapped linearly onto the actuator"
-        " ranges (+-200 N m); with control_surge, [tau1 surge (+-800 N), tau5, tau6].\n\n"
+        " ranges (+-200 N m); with control_surge, [tau1 surge (+-800 N), tau5, tau6]. With"
+        " vehicle='remus100' the moments its fins give at 1.5 m/s, through the allocation.\n\n"
         "    Reward per env step (the terms are in info as reward_<term>):\n\n"
         + ob.reward_table()
         + "\n\n    terminated: contact with an obstacle or the seabed, leaving the workspace"

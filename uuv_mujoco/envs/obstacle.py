@@ -25,6 +25,7 @@ from ..scenario import Scenario, ScenarioError, load_scenario, scenario_from_dic
 from .base import UUVEnv, _append_tables
 from .navigation import navigation_tables
 from .sonar_observation import SonarObserver, sonar_config
+from .world import vehicle_tables
 
 _TRIES = 20  # fields drawn before giving up on a plannable one
 # observe -> (what the state entries are made from, whether the sonar ranges follow them)
@@ -138,7 +139,7 @@ class ObstacleMissionEnv(UUVEnv):
             # the same plan on any machine.
             "planner": {"algorithm": "rrt_star", "max_iterations": self.planner_iterations,
                         "time_budget_s": 120.0, "min_segment": 10.0},
-            "vehicle": {"initial": {"u": self.start_speed}},
+            **vehicle_tables(self.vehicle, self.start_speed),
             "guidance": self.guidance,
             # observe="estimate": the default sensors on the EKF (reset sets their seed)
             **(navigation_tables() if self.observe == "estimate" else {}),

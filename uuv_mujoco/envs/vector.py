@@ -83,6 +83,11 @@ class UUVVectorEnv(VectorEnv):
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         if nthread is not None:
             _positive_int(nthread, "nthread")
+        if env_kwargs.get("vehicle", "uuv") != "uuv":  # BatchSimulator is the uuv's
+            raise ValueError(
+                f"vehicle: the vector environments fly the uuv only, not "
+                f"{env_kwargs['vehicle']!r} (gymnasium.make one environment per REMUS)"
+            )
         self.envs: list[UUVEnv] = [env_class(**env_kwargs) for _ in range(self.num_envs)]
         first = self.envs[0]
         self.metadata = {**first.metadata, "autoreset_mode": self.autoreset_mode}

@@ -11,6 +11,7 @@ import numpy as np
 from ..scenario import Scenario, scenario_from_dict
 from .base import UUVEnv, _append_tables
 from .navigation import navigation_tables
+from .world import vehicle_tables
 
 
 def random_route(
@@ -103,7 +104,7 @@ class WaypointTrackingEnv(UUVEnv):
                     "depth": [0.0, float(route[:, 2].max()) + self.margin_depth],
                 },
                 "route": {"waypoints": route.tolist()},
-                "vehicle": {"initial": {"u": self.start_speed}},
+                **vehicle_tables(self.vehicle, self.start_speed),
                 "guidance": self.guidance,
                 # observe="estimate": the default sensors on the EKF (reset sets their seed)
                 **(navigation_tables() if self.observe == "estimate" else {}),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from ..vehicle.model import (
     load_spec,
     read_params_from_spec,
 )
+from ..vehicle.remus_simulator import RemusSimulator, allocator_from_model, load_remus_spec
 from ..vehicle.simulator import Simulator
 
 # MJCF numerics that the coefficient randomisation rewrites (see ``scaled_overrides``).
@@ -43,7 +45,10 @@ class World:
         by default the scene is composed and compiled."""
         self.scenario = scenario
         try:
-            if sim is None:
+            if sim is None and scenario.vehicle.model == "remus100":  # through its fins
+                spec = compose_spec(scenario, spec=load_remus_spec())
+                sim = RemusSimulator(config, scenario.timing.control_dt, spec=spec)
+            elif sim is None:
                 sim = Simulator(config, scenario.timing.control_dt, spec=compose_spec(scenario))
             self.sim = sim
         except ValueError as exc:  # MuJoCo's compiler on what the scenario put in the scene
@@ -109,6 +114,66 @@ class World:
     def initial_heading(self) -> float:
         d = self.points[1] - self.points[0]
         return math.atan2(d[1], d[0]) if math.hypot(d[0], d[1]) > 1e-9 else 0.0
+
+
+VEHICLES = ("uuv", "remus100")
+REMUS_CRUISE = 1.5  # m/s: the REMUS's environments cruise here; its action ranges hold here
+
+
+def check_vehicle(vehicle: object) -> str:
+    if not isinstance(vehicle, str) or vehicle not in VEHICLES:
+        raise ValueError(f"vehicle: one of 'uuv', 'remus100', got {vehicle!r}")
+    return vehicle
+
+
+def check_episode(scenario: Scenario, vehicle: str, damping: float, added_mass: float) -> None:
+    """The episode's scenario flies the environment's vehicle (its action ranges are that
+    vehicle's); the REMUS's coefficients are not randomised."""
+    if scenario.vehicle.model != vehicle:
+        raise UserInputError(
+            f"{scenario.label}: vehicle.model: {scenario.vehicle.model!r}, but this environment "
+            f"flies vehicle={vehicle!r} (make it with vehicle={scenario.vehicle.model!r})"
+        )
+    if vehicle == "remus100" and (damping, added_mass) != (1.0, 1.0):
+        raise ValueError(
+            "coefficient_range, coefficient_scale: the remus100's coefficients are not "
+            "randomised (leave them at 0 and None)"
+        )
+
+
+def vehicle_tables(vehicle: str, start_speed: float) -> dict[str, Any]:
+    """An environment's own episodes' scenario tables for ``vehicle``: the REMUS cruises at
+    ``REMUS_CRUISE`` (at the paper's 0.7 m/s its fins give a fifth of the moment)."""
+    initial = {"initial": {"u": start_speed}}
+    if vehicle == "uuv":
+        return {"vehicle": initial}
+    return {"vehicle": {"model": vehicle, **initial}, "surge": {"cruise_speed": REMUS_CRUISE}}
+
+
+def action_ranges(vehicle: str = "uuv") -> tuple[tuple[float, float], ...]:
+    """(min, max) of the surge force, pitch and yaw moment an action spans: the uuv's
+    actuator ranges; on the REMUS the propeller's force range at rest and the largest
+    moments its fins give at ``REMUS_CRUISE`` (the allocation turns them into fin angles)."""
+    return actuator_ranges() if vehicle == "uuv" else remus_ranges()
+
+
+@lru_cache(maxsize=1)
+def remus_ranges() -> tuple[tuple[float, float], ...]:
+    alloc = allocator_from_model(load_remus_spec().compile())
+    pitch, yaw = alloc.moment_limits(REMUS_CRUISE)
+    lo, hi = alloc.surge_limits(0.0)
+    return ((float(lo), float(hi)), (-float(pitch), float(pitch)), (-float(yaw), float(yaw)))
+
+
+def surge_loop(scenario: Scenario, sim: Simulator | RemusSimulator, config: VehicleConfig):
+    """The autopilot's speed loop for ``sim``: on fins the propeller's plant (its force range
+    follows the speed: ``sim.surge_limits``), else the nominal drag of ``config``."""
+    if isinstance(sim, RemusSimulator):
+        return scenario.surge.build(**sim.surge_plant())
+    p = nominal_params(config)  # the loop knows the nominal drag, not the drawn one
+    lo, hi = sim.ctrl_range[0]
+    xu, xuu = p.damping_linear[0], p.damping_quadratic[0]
+    return scenario.surge.build(tau_min=float(lo), tau_max=float(hi), xu=xu, xuu=xuu)
 
 
 @lru_cache(maxsize=1)

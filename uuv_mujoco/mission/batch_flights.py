@@ -9,6 +9,10 @@ handed back to each flight exactly where ``Flight.step`` would have handled them
 mission's log, events, metrics (but ``wall_time_s``), plan, sensors and map equal
 ``run_mission(scenario, seed)``'s.
 
+Missions ``batch_fast.takes`` (truth navigation, no perception, a constant current, the uuv)
+skip ``Flight.step``: ``batch_fast.fly_fast`` flies them with the compiled autopilot and the
+log as arrays, to the same bits.
+
 What one batch cannot take is flown anyway, never refused: a mission on the ``python``
 hydrodynamics backend (one global callback serialises it) flies alone with ``Flight.fly``;
 missions with different ``timing.control_dt`` fly in one batch per control period.
@@ -25,10 +29,12 @@ import numpy as np
 
 from planning import PlanStatus
 
+from ..errors import UserInputError
 from ..scenario import Scenario
 from ..vehicle.batch import BatchSimulator
 from ..vehicle.simulator import Simulator
 from . import metrics
+from .batch_fast import fly_fast, takes
 from .flight import Flight, flight_result
 from .result import MissionEvent, MissionResult
 from .routing import RoutePlan, plan_route
@@ -62,6 +68,11 @@ def _check(scenarios: Sequence[Scenario], seeds: Sequence[int | None] | None) ->
     for i, sc in enumerate(scs):
         if not isinstance(sc, Scenario):
             raise ValueError(f"scenarios[{i}]: expected a Scenario, got {type(sc).__name__}")
+        if sc.vehicle.model != "uuv":  # the BatchSimulator is the uuv's
+            raise UserInputError(
+                f"{sc.label}: vehicle.model: the batched flights fly the uuv only, not "
+                f"{sc.vehicle.model!r} (fly it alone: uuv-sim run)"
+            )
     if seeds is None:
         return [None] * len(scs)
     got = list(seeds)
@@ -136,7 +147,9 @@ def _fly_all(flights: list[Flight], nthread: int | None, progress: ProgressFn | 
         else:
             groups.setdefault(f.dt, []).append(f)
     for group in groups.values():
-        fly_batch(group, nthread, progress)
+        fast = [takes(f) for f in group]  # the compiled autopilot, the log as arrays
+        fly_fast([f for f, y in zip(group, fast, strict=True) if y], nthread, progress)
+        fly_batch([f for f, y in zip(group, fast, strict=True) if not y], nthread, progress)
 
 
 def fly_batch(

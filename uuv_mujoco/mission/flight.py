@@ -14,6 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from control.allocation import Allocation
 from planning import PlanStatus, path_length
 
 from ..currents import ConstantCurrent
@@ -23,9 +24,10 @@ from ..perception.replanning import PerceptionLoop
 from ..scenario import Scenario
 from ..scenario.scene import compose_spec
 from ..vehicle.model import hull_bounding_radius
+from ..vehicle.remus_simulator import RemusSimulator, load_remus_spec
 from ..vehicle.simulator import SimulationDivergedError, Simulator, VehicleState
 from . import metrics
-from .log import INDEX, MissionLog
+from .log import COLUMNS, FIN_COLUMNS, INDEX, MissionLog
 from .navigation_loop import NavigationLoop
 from .result import MissionEvent, MissionResult
 from .routing import RoutePlan, plan_route
@@ -71,6 +73,10 @@ def flight_result(flight: Flight, seed: int) -> MissionResult:
     )
     if flight.perception is not None:
         m |= _perception_metrics(flight, scenario, m)
+    if flight._surge_limits is not None and m["control_steps"]:  # on fins
+        n = m["control_steps"]
+        m["fin_saturation_fraction_pitch"] = flight.fin_saturated[0] / n
+        m["fin_saturation_fraction_yaw"] = flight.fin_saturated[1] / n
     nav = flight.nav
     if nav is not None and nav.source != "truth":
         d = flight.log.data
@@ -105,9 +111,11 @@ class Flight:
         self.scenario = scenario
         self.plan = plan
         sc = scenario
-        spec = compose_spec(sc)
+        remus = sc.vehicle.model == "remus100"
+        spec = compose_spec(sc, spec=load_remus_spec() if remus else None)
+        make = RemusSimulator if remus else Simulator
         try:
-            self.sim = Simulator(sc.vehicle_config(), sc.timing.control_dt, spec=spec)
+            self.sim = make(sc.vehicle_config(), sc.timing.control_dt, spec=spec)
         except ValueError as exc:  # MuJoCo's compiler on what the scenario put in the scene
             msg = " ".join(str(exc).split())
             raise UserInputError(f"{sc.label}: MuJoCo cannot build the scene: {msg}") from None
@@ -129,7 +137,7 @@ class Flight:
         self._box_lo = tuple(float(v) - self.clearance_radius for v in ws.bounds_min)
         self._box_hi = tuple(float(v) + self.clearance_radius for v in ws.bounds_max)
         n_max = math.ceil(sc.timing.time_limit / self.dt) + 1
-        self.log = MissionLog(n_max + 1)
+        self.log = MissionLog(n_max + 1, COLUMNS + FIN_COLUMNS if remus else COLUMNS)
         self.n_max = n_max
         self.reset()
 
@@ -150,13 +158,19 @@ class Flight:
         self.sim.set_current(self._water)
         self.pitch_ctrl, self.yaw_ctrl = sc.controller.build()
         lo, hi = self.sim.ctrl_range[0]
-        self.surge = sc.surge.build(
-            tau_min=float(lo),
-            tau_max=float(hi),
-            xu=self.sim.params.damping_linear[0],
-            xuu=self.sim.params.damping_quadratic[0],
-        )
+        # On fins the surge force range follows the speed (the rpm limit): set every step.
+        self._surge_limits = getattr(self.sim, "surge_limits", None)
+        if self._surge_limits is not None:
+            self.surge = sc.surge.build(**self.sim.surge_plant())
+        else:
+            self.surge = sc.surge.build(
+                tau_min=float(lo),
+                tau_max=float(hi),
+                xu=self.sim.params.damping_linear[0],
+                xuu=self.sim.params.damping_quadratic[0],
+            )
         self.log.n = 0
+        self.fin_saturated = [0, 0]  # steps with the pitch, yaw moment beyond the fins
         # With [sensors]: the sensors sample the truth, and with a navigation source other
         # than "truth" guidance and control read the filter's estimate.
         self.nav = None if sc.sensors is None else NavigationLoop(sc, self.sim, self.n_max + 1)
@@ -215,12 +229,18 @@ class Flight:
         ct = math.cos(e.theta)  # e is s on the truth
         tau6 = self.yaw_ctrl(cmd.psi_d - e.psi, -e.r / ct)
         tau5 = self.pitch_ctrl(cmd.theta_d - e.theta, -e.q)
+        if self._surge_limits is not None:  # anti-windup against the allocation's limit
+            self.surge.tau_min, self.surge.tau_max = self._surge_limits(e.u)
         tau1 = self.surge.update(e.u, dt)
-        self.log.append(
-            (s.t, s.x, s.y, s.z, s.theta, s.psi, s.u, s.v, s.w, s.q, s.r, tau1, tau5, tau6,
-             s.phi, s.p, cmd.psi_d, cmd.theta_d, wi, cmd.cross_track_error,
-             cmd.cross_track_horizontal, cmd.cross_track_vertical, cn, ce, cd)
-        )  # fmt: skip
+        row = (s.t, s.x, s.y, s.z, s.theta, s.psi, s.u, s.v, s.w, s.q, s.r, tau1, tau5, tau6,
+               s.phi, s.p, cmd.psi_d, cmd.theta_d, wi, cmd.cross_track_error,
+               cmd.cross_track_horizontal, cmd.cross_track_vertical, cn, ce, cd)  # fmt: skip
+        if self._surge_limits is None:
+            self.log.append(row)
+        else:  # on fins: the actuators' actual states now, the commands once allocated
+            self.log.append((*row, math.nan, math.nan, math.nan, *sim.actuators()))
+            if ending is not None:  # no step follows: what it would have commanded
+                self._log_commands(sim.allocate(tau1, tau5, tau6))
         if ending == "left_workspace":
             return self._left_workspace(s.t, (s.x, s.y, s.z))
         if ending is not None:  # the final state is logged: the verdict's clearance sees it
@@ -232,7 +252,16 @@ class Flight:
             return self._finish(sim.time, "diverged")
         if sim.substep_contacts:
             self._record_contacts(sim.substep_contacts)
+        if self._surge_limits is not None:  # on fins: ILOS/ALOS anti-windup
+            self._log_commands(sim.last_allocation)
+            sat = sim.last_allocation.saturated
+            self.guidance.hold(sat[2], sat[1])
+            self.fin_saturated[0] += sat[1] != 0
+            self.fin_saturated[1] += sat[2] != 0
         return True
+
+    def _log_commands(self, a: Allocation) -> None:
+        self.log.set_last(len(COLUMNS), (*a.fins, a.rpm))
 
     def _perceive(self, s: VehicleState, e: VehicleState) -> None:
         """A sonar ping; a blocked route is replanned (perception/replanning.py)."""

@@ -12,13 +12,19 @@ COLUMNS = (
     "cross_track_h", "cross_track_v", "current_n", "current_e", "current_d",
 )  # fmt: skip
 INDEX = {name: i for i, name in enumerate(COLUMNS)}
+# On fins (the REMUS), after COLUMNS: the allocation's commands for the row's tau1, tau5,
+# tau6 (rudder and stern planes [rad], shaft [rpm]; on the last row what they would command)
+# and the actuators' actual states at the row's time (their activations, after the servo lag).
+FIN_COLUMNS = ("rudder_cmd", "stern_cmd", "rpm_cmd", "rudder", "stern", "rpm")
 
 
 class MissionLog:
     """Rows are written in place; ``data`` is a view of the rows written so far."""
 
-    def __init__(self, capacity: int):
-        self._buf = np.zeros((capacity, len(COLUMNS)))
+    def __init__(self, capacity: int, columns: tuple[str, ...] = COLUMNS):
+        self.columns = tuple(columns)
+        self.index = INDEX if self.columns == COLUMNS else {c: i for i, c in enumerate(columns)}
+        self._buf = np.zeros((capacity, len(self.columns)))
         self.n = 0
 
     def append(self, row: tuple[float, ...]) -> None:
@@ -30,7 +36,11 @@ class MissionLog:
         return self._buf[: self.n]
 
     def column(self, name: str) -> np.ndarray:
-        return self._buf[: self.n, INDEX[name]]
+        return self._buf[: self.n, self.index[name]]
+
+    def set_last(self, start: int, values: tuple[float, ...]) -> None:
+        """Write ``values`` into the last row written, from column ``start`` on."""
+        self._buf[self.n - 1, start : start + len(values)] = values
 
     @property
     def capacity(self) -> int:

@@ -9,7 +9,7 @@ records the sensors, but the flight reads the truth (the trajectory is the paper
 from __future__ import annotations
 
 import math
-import struct
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -19,6 +19,8 @@ from navigation import DeadReckoning, ErrorStateEKF, initial_covariance, so3_exp
 from .. import frames
 from ..sensors import SensorSuite
 from ..vehicle.simulator import VehicleState
+from .imu_step import ROW as _ROW
+from .imu_step import ROW_WIDTH, fused_step
 
 if TYPE_CHECKING:
     from ..scenario import Scenario
@@ -29,10 +31,6 @@ if TYPE_CHECKING:
 COVARIANCE_EVERY = 10
 
 _ZERO3 = (0.0, 0.0, 0.0)
-
-# A log row: t, position, euler, body velocity, position_cov (9), gyro and accel bias, lock.
-ROW_WIDTH = 26
-_ROW = struct.Struct(f"{ROW_WIDTH}d")
 
 # Builds a NamedTuple from a tuple of its fields without the Python-level __new__ call.
 _new = tuple.__new__
@@ -75,6 +73,8 @@ class NavigationLoop:
         self.n = 0
         self.filter: ErrorStateEKF | DeadReckoning | None = None
         self._is_ekf = False
+        # The IMU-only step in one compiled call, with the EKF (mission/imu_step.py).
+        self._imu_step: Callable[..., VehicleState | None] | None = None
         self._lock = False
         self._locks = [0, 0]  # DVL samples with lock, DVL samples
         self.fixes_used = 0
@@ -112,11 +112,19 @@ class NavigationLoop:
                                     covariance_every=COVARIANCE_EVERY,
                                     dvl_bias_sd=self._dvl_bias_sd())  # fmt: skip
         self._is_ekf = True
+        if self.suite.imu is not None:
+            self._imu_step = fused_step(self, self.filter, COVARIANCE_EVERY)
 
     # -- every control step ----------------------------------------------------------------
     def estimate(self, s: VehicleState) -> VehicleState:
         """Sample the sensors at the true state ``s``, update the filter, log, and return the
         estimated state (the truth itself when the source is "truth")."""
+        fast = self._imu_step
+        if fast is not None:
+            if (est := fast(s)) is not None:
+                return est
+            if self.suite.aiding_due(s.t):  # the IMU here (sample below then skips it)
+                fast(s, True)
         f = self.filter
         if self._is_ekf and not self.suite.aiding_due(s.t):  # the usual step: the IMU alone
             inc = self.suite.sample_imu(s)

@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..outputs import csv_text, write_atomic, write_json, write_npz
-from .log import COLUMNS, MissionLog
+from .log import FIN_COLUMNS, MissionLog
 from .result import MissionResult
 from .routing import RoutePlan
 
@@ -19,9 +19,10 @@ TRAJECTORY_CSV_COLUMNS = tuple(
 
 
 def trajectory_csv(log: MissionLog) -> str:
-    """The text of ``trajectory.csv``: floats in repr precision, so runs compare byte for byte."""
-    cols = [COLUMNS.index(c) for c in TRAJECTORY_CSV_COLUMNS]
-    return csv_text(TRAJECTORY_CSV_COLUMNS, log.data[:, cols])
+    """The text of ``trajectory.csv``: floats in repr precision, so runs compare byte for byte;
+    on fins the log's ``FIN_COLUMNS`` follow (the commanded and the actual fins and rpm)."""
+    names = TRAJECTORY_CSV_COLUMNS + tuple(c for c in FIN_COLUMNS if c in log.index)
+    return csv_text(names, log.data[:, [log.index[c] for c in names]])
 
 
 def write_plan(out: Path, plan: RoutePlan) -> None:
@@ -61,7 +62,7 @@ def write_run(out: Path, result: MissionResult, plots: bool = True) -> list[Path
         write_atomic(out / "trajectory.csv", trajectory_csv(result.log))
         write_npz(
             out / "trajectory.npz",
-            **{name: data[:, i] for i, name in enumerate(COLUMNS)},
+            **{name: data[:, i] for i, name in enumerate(result.log.columns)},
             tree_nodes=result.plan.tree_nodes,
             tree_parents=result.plan.tree_parents,
             waypoints=result.plan.waypoints,

@@ -134,7 +134,7 @@ def _resolve(
         max_iterations=pl.max_iterations,
         range=float(pl.range),
         goal_bias=float(pl.goal_bias),
-        vehicle_radius=float(pl.vehicle_radius),
+        vehicle_radius=_vehicle_radius(f),
         clearance=float(pl.clearance),
         pitch_limit=math.radians(pl.pitch_limit_deg),
         simplify=pl.simplify,
@@ -151,7 +151,7 @@ def _resolve(
         name=f.name or default_name,
         description=f.description,
         seed=f.seed,
-        vehicle=st.VehicleSettings(f.vehicle.dof, f.vehicle.restoring, overrides, initial),
+        vehicle=_vehicle(f, overrides, initial),
         current=_current(f, base_dir, ws),
         workspace=ws,
         route=route,
@@ -178,6 +178,28 @@ def _resolve(
     for w in found_warnings:
         warnings.warn(f"{label}: {w}", ScenarioWarning, stacklevel=4)
     return scenario
+
+
+def _vehicle(f: ScenarioFile, overrides: tuple, initial: st.InitialState) -> st.VehicleSettings:
+    """``[vehicle]`` with the model's defaults: the uuv 5-DOF on torques, the REMUS 6-DOF on
+    fins (the schema has refused the combinations a model cannot fly)."""
+    v = f.vehicle
+    remus = v.model == "remus100"
+    dof = v.dof if v.dof is not None else (6 if remus else 5)
+    actuation = v.actuation or ("fins" if remus else "torques")
+    return st.VehicleSettings(dof, v.restoring, overrides, initial, v.model, actuation)
+
+
+def _vehicle_radius(f: ScenarioFile) -> float:
+    """The planner's radius: the file's, else 1.1 m for the uuv (the paper's set-up) and the
+    REMUS hull's bounding radius (its drawn hull and fins about the body origin)."""
+    if f.planner.vehicle_radius is not None:
+        return float(f.planner.vehicle_radius)
+    if f.vehicle.model == "remus100":
+        from ..vehicle.remus_simulator import hull_radius
+
+        return hull_radius()
+    return 1.1
 
 
 def _navigation(f: ScenarioFile, ws: st.Workspace) -> dict[str, Any]:

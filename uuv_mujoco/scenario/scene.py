@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 
 from .. import frames
 from ..vehicle.model import VehicleConfig, configure_spec, load_spec
+from ..vehicle.remus_simulator import INTEGRATORS, load_remus_spec
 from . import convex
 from .obstacles import Obstacle
 from .settings import Scenario
@@ -166,7 +167,8 @@ def export_scene(scenario: Scenario, out_dir: str | Path, dof: int = 5) -> Path:
     out = Path(out_dir)
     assets = out / "assets"
     assets.mkdir(parents=True, exist_ok=True)
-    spec = load_spec()
+    remus = scenario.vehicle.model == "remus100"
+    spec = load_remus_spec() if remus else load_spec()
     for m in spec.meshes:  # the bundled hull (and any other file mesh) travel along
         if m.file:
             src = Path(spec.modelfiledir) / spec.meshdir / m.file
@@ -174,10 +176,14 @@ def export_scene(scenario: Scenario, out_dir: str | Path, dof: int = 5) -> Path:
             m.file = Path(m.file).name
     spec = compose_spec(scenario, mesh_dir=assets, spec=spec)
     config = scenario.vehicle_config()
-    config = VehicleConfig(
-        dof, config.physics_dt, config.integrator, config.restoring, config.overrides
-    )
-    configure_spec(spec, config)
+    if remus:  # its MJCF is the vehicle as flown (free, with the uuv.fossen plugin)
+        spec.option.timestep = config.physics_dt
+        spec.option.integrator = INTEGRATORS[config.integrator]
+    else:
+        config = VehicleConfig(
+            dof, config.physics_dt, config.integrator, config.restoring, config.overrides
+        )
+        configure_spec(spec, config)
     # Resolve every mesh file from out_dir/assets, the layout the written XML will have.
     spec.modelfiledir = str(out.resolve()) + "/"
     spec.meshdir = "assets"

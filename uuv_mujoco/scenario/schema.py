@@ -35,13 +35,14 @@ Count = Annotated[int, Field(ge=0, le=10_000)]
 FilePath = Annotated[str, Field(min_length=1, max_length=4096, pattern=r"^[^\x00-\x1f\x7f]+$")]
 
 # MJCF <numeric> names of models/uuv/uuv.xml that a scenario may override, with their lengths
-# and physical ranges (masses kg / kg m^2, damping per unit of velocity, forces N, lengths m).
+# and physical ranges (masses kg / kg m^2, damping per unit of velocity, water density
+# kg/m^3, displaced volume m^3, lengths m).
 OVERRIDABLE = {
     "hydro_mass_total": 6,
     "hydro_damping_linear": 6,
     "hydro_damping_quadratic": 6,
-    "hydro_weight": 1,
-    "hydro_buoyancy": 1,
+    "hydro_density": 1,
+    "hydro_volume": 1,
     "hydro_z_gravity": 1,
     "hydro_z_buoyancy": 1,
     "hydro_stable_bg": 1,
@@ -50,8 +51,8 @@ OVERRIDE_RANGES = {
     "hydro_mass_total": (0.0, 1e6),
     "hydro_damping_linear": (0.0, 1e7),
     "hydro_damping_quadratic": (0.0, 1e7),
-    "hydro_weight": (0.0, 1e8),
-    "hydro_buoyancy": (0.0, 1e8),
+    "hydro_density": (0.0, 1e5),
+    "hydro_volume": (0.0, 1e6),
     "hydro_z_gravity": (-10.0, 10.0),
     "hydro_z_buoyancy": (-10.0, 10.0),
     "hydro_stable_bg": (-10.0, 10.0),
@@ -75,10 +76,35 @@ class InitialFile(_Model):
 
 
 class VehicleFile(_Model):
-    dof: Literal[5, 6] = 5
+    # "uuv": the paper's vehicle (models/uuv); "remus100": the REMUS 100 (models/remus100).
+    model: Literal["uuv", "remus100"] = "uuv"
+    # "torques": the controllers' moments act directly (the paper's UUV); "fins": allocated
+    # to the rudder and stern planes and a propeller speed (control.allocation). None: the
+    # model's own (torques for the uuv, fins for the remus100).
+    actuation: Literal["torques", "fins"] | None = None
+    dof: Literal[5, 6] | None = None  # None: 5 for the uuv, 6 for the remus100 (free)
     restoring: Literal["literal", "stable"] | None = None
     overrides: dict[str, Finite | list[Finite]] = Field(default_factory=dict)
     initial: InitialFile = Field(default_factory=InitialFile)
+
+    @model_validator(mode="after")
+    def _check_model(self) -> VehicleFile:
+        if self.model == "uuv" and self.actuation == "fins":
+            raise ValueError(
+                'actuation: "fins" needs a vehicle with fins; the uuv has none '
+                '(model = "remus100" has)'
+            )
+        if self.model == "remus100":
+            if self.actuation == "torques":
+                raise ValueError(
+                    'actuation: the remus100 is driven by its fins and propeller only: "fins"'
+                )
+            if self.dof == 5:
+                raise ValueError("dof: the remus100 flies free in 6 DOF: 6 (or leave it out)")
+            for key in ("restoring", "overrides"):
+                if getattr(self, key):
+                    raise ValueError(f"{key}: the uuv's coefficients; the remus100 has none")
+        return self
 
     @model_validator(mode="after")
     def _check_overrides(self) -> VehicleFile:
@@ -202,7 +228,8 @@ class PlannerFile(_Model):
     max_iterations: Annotated[int, Field(ge=1)] | None = None
     range: Length = 10.0
     goal_bias: Annotated[float, Field(allow_inf_nan=False, ge=0, le=1)] = 0.05
-    vehicle_radius: Length = 1.1
+    # None: 1.1 m for the uuv, the hull's bounding radius for the remus100.
+    vehicle_radius: Length | None = None
     clearance: NonNegative = 1.0
     pitch_limit_deg: Annotated[float, Field(allow_inf_nan=False, gt=0, le=90)] = 20.0
     simplify: bool = True

@@ -50,6 +50,8 @@ class VehicleSettings:
     restoring: Literal["literal", "stable"] | None
     overrides: tuple[tuple[str, tuple[float, ...]], ...]  # MJCF numeric name -> data
     initial: InitialState
+    model: Literal["uuv", "remus100"] = "uuv"
+    actuation: Literal["torques", "fins"] = "torques"
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,9 +167,10 @@ class SurgeSettings:
     ki: float | None
 
     def build(self, **plant: float) -> SurgeController:
-        """The surge loop; ``plant`` passes the vehicle's tau range and drag (tau_min, ...)."""
+        """The surge loop; ``plant`` passes the vehicle's tau range and drag (tau_min, ...),
+        and may hold the vehicle's default gains (kp, ki), which the file's replace."""
         kw = {k: v for k, v in (("kp", self.kp), ("ki", self.ki)) if v is not None}
-        return SurgeController(u_d=self.cruise_speed, **kw, **plant)
+        return SurgeController(u_d=self.cruise_speed, **{**plant, **kw})
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,14 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from .bench_physics import bare_model, raw_loop, rollout_bench, side_by_side, vehicle_bench
+from .bench_physics import (
+    bare_model,
+    raw_loop,
+    remus_vehicle_bench,
+    rollout_bench,
+    side_by_side,
+    vehicle_bench,
+)
 
 
 def mission_bench(rounds: int = 3) -> dict[str, float]:
@@ -104,6 +111,25 @@ def ekf_bench(rounds: int = 3) -> dict[str, float]:
             "ekf_mission_wall_ratio": ekf / truth}  # fmt: skip
 
 
+def remus_bench(rounds: int = 3) -> dict[str, float]:
+    """The REMUS 100's paper mission (remus100_paper: scaled x3, fins, FLC) wall time: plan,
+    fly and write the run without plots, as paper_mission_wall_s; the median of the rounds."""
+    from ..mission import run_mission
+    from ..mission.run_dir import write_run
+    from ..paths import default_scenario
+    from ..scenario import load_scenario
+
+    walls, sim = [], 0.0
+    for _ in range(rounds):
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            result = run_mission(load_scenario(default_scenario("remus100_paper")))
+            write_run(Path(out), result, plots=False)
+            walls.append(time.perf_counter() - t0)
+            sim = float(result.metrics["mission_time"])
+    return {"remus_mission_wall_s": statistics.median(walls), "remus_mission_sim_s": sim}
+
+
 def batch_bench(steps: int = 300, rounds: int = 5) -> dict[str, float]:
     """64 vehicles through the batched simulator on 2 threads, closed loop (states, LOS, FLCs
     and surge over arrays every control period), against open-loop ``mujoco.rollout`` of the
@@ -176,11 +202,13 @@ def full_bench(quick: bool = False) -> dict[str, object]:
     figures: dict[str, object] = vehicle_bench(
         seconds=5.0 if quick else 20.0, rounds=3 if quick else 5
     )
+    figures.update(remus_vehicle_bench(seconds=5.0 if quick else 20.0, rounds=3 if quick else 5))
     figures.update(rollout_bench(steps=1000 if quick else 5000, rounds=3 if quick else 7))
     figures["flc_eval_us"] = benchmark_eval_us(20_000 if quick else 200_000)
     figures.update(batch_bench(steps=100 if quick else 300, rounds=3 if quick else 5))
     figures.update(mission_bench(rounds=2 if quick else 3))
     figures.update(ekf_bench(rounds=3 if quick else 5))
+    figures.update(remus_bench(rounds=1 if quick else 3))
     from ..campaigns.bench import sweep_bench
 
     figures.update(sweep_bench(runs=16, rounds=1 if quick else 2))

@@ -81,6 +81,8 @@ def batch_physics_steps_per_s(
         "batch": run_batch(False),
         "rollout": run_rollout,
         "closed_loop": _closed_loop(sims, batch, steps, physics_steps),
+        # The same flight through the numpy batch: the A/B of the compiled autopilot.
+        "closed_loop_numpy": _closed_loop(sims, batch, steps, physics_steps, compiled=False),
     }
     if compare:
         runners |= {
@@ -107,6 +109,7 @@ def batch_physics_steps_per_s(
         "fraction": rates["batch"] / rates["rollout"],
         "closed_loop_steps_per_s": rates["closed_loop"],
         "closed_loop_fraction": rates["closed_loop"] / rates["rollout"],
+        "closed_loop_numpy_fraction": rates["closed_loop_numpy"] / rates["rollout"],
     }
     for name in runners.keys() - {"batch", "rollout", "closed_loop"}:
         result[f"{name}_steps_per_s"] = rates[name]
@@ -114,11 +117,18 @@ def batch_physics_steps_per_s(
 
 
 def _closed_loop(
-    sims: list[Simulator], batch: BatchSimulator, steps: int, physics_steps: float
+    sims: list[Simulator],
+    batch: BatchSimulator,
+    steps: int,
+    physics_steps: float,
+    compiled: bool = True,
 ) -> StepCounter:
     """The autopilot over arrays: every control period the states, LOS guidance, the pitch
-    and yaw FLCs and the surge loop for all vehicles (control.batched), then the batch step.
-    Each vehicle flies its own 3D route of the paper's guidance and calibrated FLCs."""
+    and yaw FLCs and the surge loop for all vehicles, then the batch step. Each vehicle flies
+    its own 3D route of the paper's guidance and calibrated FLCs. ``compiled``: the autopilot
+    in one call (control.autopilot_compiled, bit-identical), else the numpy batch's calls
+    (control.batched; also what runs when the extension is not built)."""
+    from control.autopilot_compiled import BatchAutopilot
     from control.batched import AttitudeBatch, LOSBatch, SurgeBatch
     from control.fuzzy import FuzzyController
     from control.los import LOSGuidance
@@ -140,6 +150,11 @@ def _closed_loop(
         yaw = AttitudeBatch.from_controllers([FuzzyController.calibrated_yaw()] * n)
         surge = SurgeBatch.from_controllers([SurgeController() for _ in range(n)])
         ctrl = np.zeros((n, 3))
+        if compiled:
+            autopilot = BatchAutopilot(guidance, pitch, yaw, surge)
+            for _ in range(steps):
+                batch.step(autopilot.step(batch.states(), dt), raise_on_divergence=False)
+            return physics_steps
         for _ in range(steps):
             s = batch.states()
             cmd = guidance.update(s[:, 1:4])

@@ -116,6 +116,93 @@ def vehicle_bench(seconds: float = 20.0, rounds: int = 5) -> dict[str, object]:
     }
 
 
+REMUS_CTRL = (0.1, 0.0, 1200.0)  # rudder rad, stern rad, rpm: a level turn at about 2 m/s
+
+
+def remus_models() -> tuple[mujoco.MjModel, mujoco.MjModel]:
+    """The REMUS 100 (models/remus100/scene.xml: uuv.fossen and uuv.servo, RK4 at 0.01) and
+    the same body without either plugin: the fins' servos plain MuJoCo filters (the same
+    lag, activations and limits, no rate limit), the hull gravity-compensated, the same
+    integrator."""
+    from ..vehicle import remus100
+
+    vehicle = remus100.load_remus100(scene=True)
+    spec = mujoco.MjSpec.from_file(str(remus100.remus100_xml(scene=True)))
+    hull = spec.body(remus100.HULL_BODY)
+    hull.plugin.active = False
+    hull.gravcomp = 1.0
+    for name in remus100.ACTUATORS[:2]:
+        act = spec.actuator(name)
+        act.plugin.active = False
+        gain = list(act.gainprm)
+        gain[0] = 0.0  # no force of its own, as under uuv.servo
+        act.gainprm = gain
+        act.plugin.plugin_name = ""
+        act.plugin.name = ""
+    for inst in list(spec.plugins):
+        spec.delete(inst)
+    bare = spec.compile()
+    assert bare.nplugin == 0 and bare.na == vehicle.na and bare.nv == vehicle.nv
+    assert bare.opt.integrator == vehicle.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    return vehicle, bare
+
+
+def remus_loop(model: mujoco.MjModel, seconds: float, contacts: list[int]) -> Runner:
+    """Write the three commands, one mj_step, per step (as raw_loop), from 5 m deep, both
+    sides moving alike from the start (2 m/s ahead, turning at 0.1 rad/s): MuJoCo's
+    broadphase costs more for a moving, turning hull than for one at rest."""
+    data = mujoco.MjData(model)
+    n = round(seconds / model.opt.timestep)
+    c0, c1, c2 = REMUS_CTRL
+
+    def run() -> float:
+        mujoco.mj_resetData(model, data)
+        data.qpos[2] = -5.0  # MuJoCo z up; the seabed is at -20 m
+        data.qvel[0] = 2.0  # the free joint: world linear, body angular velocity
+        data.qvel[5] = 0.1
+        ctrl, step = data.ctrl, mujoco.mj_step
+        touched = 0
+        for _ in range(n):
+            ctrl[0] = c0
+            ctrl[1] = c1
+            ctrl[2] = c2
+            step(model, data)
+            touched += data.ncon
+        contacts.append(touched)
+        return n * model.opt.timestep
+
+    return run
+
+
+def remus_vehicle_bench(seconds: float = 20.0, rounds: int = 5) -> dict[str, object]:
+    """The REMUS with its plugins against the same body without them, RK4 both, side by
+    side in one run (the rounds interleaved, the medians kept)."""
+    vehicle, bare = remus_models()
+    contacts: list[int] = []
+    r = side_by_side(
+        {
+            "bare": remus_loop(bare, seconds, contacts),
+            "vehicle": remus_loop(vehicle, seconds, contacts),
+        },
+        rounds,
+    )
+    dt = vehicle.opt.timestep
+    return {
+        "remus_ratio_vehicle_to_bare_same_integrator": r["vehicle"] / r["bare"],
+        "remus_vehicle_steps_per_s": r["vehicle"] / dt,
+        "remus_bare_steps_per_s": r["bare"] / dt,
+        "remus_bench_contacts": int(sum(contacts)),
+        "remus_vehicle_settings": {
+            "model": "models/remus100/scene.xml, RK4 at dt 0.01, uuv.fossen + uuv.servo",
+            "bare": "same body, both plugins removed (fins plain filter actuators), hull "
+            "gravity-compensated, same integrator",
+            "controls": list(REMUS_CTRL),
+            "seconds_per_round": seconds,
+            "rounds": rounds,
+        },
+    }
+
+
 def rollout_bench(n_vehicles: int = 8, steps: int = 2000, rounds: int = 5) -> dict[str, float]:
     """N vehicles open loop through ``mujoco.rollout``: 2 threads against 1, same work."""
     from mujoco import rollout

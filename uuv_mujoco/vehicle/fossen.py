@@ -12,7 +12,13 @@ where tau sums the hull lift and drag, the cross-flow drag, the control surfaces
 propeller. The actuators (fins, shaft speed) are first-order lags towards their commands,
 with their deflection (or speed) held inside a limit and an optional rate limit.
 
-There is no ocean current here: the relative velocity is the body velocity.
+An ocean current (constant and irrotational, ``FossenVehicle.current``, NED m/s) enters
+as Fossen does it (2021, sec. 10.3): every hydrodynamic term sees the velocity relative to
+the water, nu_r = nu - [R^T v_c, 0], the added mass M_A d(nu_r)/dt with
+d/dt [R^T v_c, 0] = [-w x R^T v_c, 0]; the rigid body keeps nu (C_RB(nu) nu)::
+
+    (M_RB + M_A) nu_dot = tau(nu_r) - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta)
+                          + M_A [-w x R^T v_c, 0]
 
 The parameters (and ``remus100()``, the REMUS 100 of PythonVehicleSimulator) are in
 ``fossen_params``; they are re-exported here.
@@ -81,8 +87,9 @@ class FossenVehicle:
     a command is [fin deflections (rad), shaft speed (rpm)], in the same order.
     """
 
-    def __init__(self, params: FossenParams):
+    def __init__(self, params: FossenParams, current: Vec3 = (0.0, 0.0, 0.0)):
         self.params = params
+        self.current = np.asarray(current, dtype=float)  # NED [m/s]; may be reassigned
         p = params
         self.m_rb = rigid_body_mass(p.mass, p.inertia_cg, p.r_cg)
         self.m_a = np.asarray(p.added_mass, dtype=float)
@@ -95,7 +102,7 @@ class FossenVehicle:
         n = p.crossflow_strips
         self.strip_x = -p.hull_length / 2 + np.arange(n + 1) * p.hull_length / n
         self.strip_width = p.hull_length / n
-        aspect = p.hull_diameter**2 / p.hull_area
+        aspect = p.hull_diameter**2 / p.hull_area if p.hull_area > 0 else 0.0  # 0: no lift
         self.hull_aspect = aspect
         # Lift slope of a low-aspect-ratio wing (Beard and McLain 2012, as in Fossen 2021).
         self.hull_cl_alpha = math.pi * aspect / (1 + math.sqrt(1 + (aspect / 2) ** 2))
@@ -132,6 +139,8 @@ class FossenVehicle:
     def hull_lift_drag(self, nu: np.ndarray) -> np.ndarray:
         """Lift and drag of the hull as a wing of span D and area S, in the x-z plane."""
         p = self.params
+        if p.hull_area == 0:
+            return np.zeros(6)
         alpha = math.atan2(nu[2], nu[0])
         q_dyn = 0.5 * p.rho * float(nu[:3] @ nu[:3]) * p.hull_area
         cl = self.hull_cl_alpha * alpha
@@ -194,15 +203,29 @@ class FossenVehicle:
         x[12:] = np.clip(x[12:], -self.limits, self.limits)
         return x
 
+    def current_body(self, eta: np.ndarray) -> np.ndarray:
+        """The current in body axes, R^T v_c [m/s] (FRD)."""
+        return rotation_ned_from_euler(eta[3], eta[4], eta[5]).T @ self.current
+
     def forces(self, eta: np.ndarray, nu: np.ndarray, actual: np.ndarray) -> np.ndarray:
-        """tau - C(nu) nu - D(nu) nu - g(eta), the right-hand side of M nu_dot."""
+        """tau(nu_r) - C_RB(nu) nu - C_A(nu_r) nu_r - D(nu_r) nu_r - g(eta) + M_A dnu_c, the
+        right-hand side of (M_RB + M_A) nu_dot (nu_r = nu without a current)."""
         acts = np.clip(actual, -self.limits, self.limits)
-        tau = self.hull_lift_drag(nu) + self.crossflow(nu) + self.damping(nu)
+        nu_r = np.array(nu, dtype=float)
+        current = np.any(self.current != 0.0)
+        if current:
+            v_c = self.current_body(eta)
+            nu_r[:3] -= v_c
+        tau = self.hull_lift_drag(nu_r) + self.crossflow(nu_r) + self.damping(nu_r)
         for fin, deflection in zip(self.params.fins, acts[:-1], strict=True):
-            tau = tau + self.fin_force(fin, float(deflection), nu)
-        tau = tau + self.propeller_force(float(acts[-1]), nu)
-        c_nu = coriolis_matrix(self.m_rb, nu) @ nu + self.coriolis_added(nu) @ nu
-        return tau - c_nu - self.restoring(eta)
+            tau = tau + self.fin_force(fin, float(deflection), nu_r)
+        tau = tau + self.propeller_force(float(acts[-1]), nu_r)
+        c_nu = coriolis_matrix(self.m_rb, nu) @ nu + self.coriolis_added(nu_r) @ nu_r
+        out = tau - c_nu - self.restoring(eta)
+        if current:
+            # M_A nu_r_dot = M_A (nu_dot - dnu_c), dnu_c = [-w x v_c, 0]: to the right side.
+            out = out + self.m_a @ np.concatenate([-cross(nu[3:], v_c), np.zeros(3)])
+        return out
 
     def derivative(self, x: np.ndarray, command: np.ndarray) -> np.ndarray:
         eta, nu, actual = x[:6], x[6:12], x[12:]

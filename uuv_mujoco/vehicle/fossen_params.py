@@ -153,12 +153,12 @@ class FossenParams:
             volume=self.volume,
             hull_length=self.hull_length,
             hull_diameter=self.hull_diameter,
-            hull_area=self.hull_area,
             hull_oswald=self.hull_oswald,
             crossflow_strips=self.crossflow_strips,
         )
         _check_nonnegative(
             "vehicle",
+            hull_area=self.hull_area,  # 0: no hull lift or drag
             hull_cd0=self.hull_cd0,
             crossflow_cd_sway=self.crossflow_cd_sway,
             crossflow_cd_heave=self.crossflow_cd_heave,

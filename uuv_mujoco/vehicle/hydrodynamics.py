@@ -28,10 +28,25 @@ class HydroParams:
     mass_total: Vec6  # m11 .. m66: rigid body plus added mass
     damping_linear: Vec6  # Xu Yv Zw Kp Mq Nr
     damping_quadratic: Vec6  # Xuu Yvv Zww Kpp Mqq Nrr
-    weight: float  # W [N]
-    buoyancy: float  # B [N]
+    density: float  # water density rho [kg/m^3]
+    volume: float  # displaced volume V [m^3]
     z_gravity: float  # zG, below the body origin [m]
     z_buoyancy: float  # zB [m]
+    # |g| of the scene the hull is in [m/s^2]: W and B follow it (the paper's is 9.8).
+    gravity: float = 9.8
+
+    @property
+    def buoyancy(self) -> float:
+        """B = rho |g| V [N] (in this order: the paper's 1025 * 9.8 * (185/1025) is 1813.0)."""
+        return self.density * self.gravity * self.volume
+
+    @property
+    def weight(self) -> float:
+        """W = m |g| [N], written B m / (rho V): a neutral hull (m = rho V) has W == B exactly."""
+        displaced = self.density * self.volume
+        return (
+            self.buoyancy * (self.mass / displaced) if displaced > 0 else self.mass * self.gravity
+        )
 
     @property
     def rigid(self) -> Vec6:
@@ -65,10 +80,11 @@ def paper_params() -> HydroParams:
         mass_total=(215.0, 255.0, 255.0, 3.2, 80.0, 80.0),
         damping_linear=(70.0, 100.0, 100.0, 10.0, 50.0, 50.0),
         damping_quadratic=(100.0, 200.0, 200.0, 10.0, 100.0, 100.0),
-        weight=1813.0,
-        buoyancy=1813.0,
+        density=1025.0,
+        volume=185.0 / 1025.0,  # neutral: W = B = 185 x 9.8 = 1813 N at the paper's g
         z_gravity=0.01,
         z_buoyancy=0.01,
+        gravity=9.8,
     )
 
 

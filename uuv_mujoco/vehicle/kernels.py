@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 from .hydrodynamics import HydroParams
 
@@ -31,6 +32,7 @@ class _Coefficients:
     """Constants that both kernels use, unpacked once."""
 
     def __init__(self, params: HydroParams, gravity: float, armature: float | None = None):
+        params = replace(params, gravity=gravity)  # W and B follow the model's own gravity
         added = params.added_mass
         # The translational armature MuJoCo carries; model.py sets it to min(added[:3]).
         self.iso = min(added[:3]) if armature is None else armature
@@ -195,6 +197,7 @@ def make_kernel_5dof_paper_exact(
     """
     if any(float(c) != 0.0 for c in current_ned):
         raise ValueError("the paper-exact option has no water current (Eq. 13 has none)")
+    params = replace(params, gravity=gravity)
     m11, m22, m33, _, m55, m66 = params.mass_total
     Xu, Yv, Zw, _, Mq, Nr = params.damping_linear
     Xuu, Yvv, Zww, _, Mqq, Nrr = params.damping_quadratic

@@ -33,12 +33,15 @@ NUMERICS = {
     "mass_total": "hydro_mass_total",
     "damping_linear": "hydro_damping_linear",
     "damping_quadratic": "hydro_damping_quadratic",
-    "weight": "hydro_weight",
-    "buoyancy": "hydro_buoyancy",
+    "density": "hydro_density",
+    "volume": "hydro_volume",
     "z_gravity": "hydro_z_gravity",
     "z_buoyancy": "hydro_z_buoyancy",
 }
 STABLE_BG = "hydro_stable_bg"
+# uuv.xml sets no gravity (its buoyancy rho V |g| follows the scene's); the paper's runs are
+# at the paper's g, which configure_spec sets.
+PAPER_GRAVITY = 9.8
 JOINTS_5DOF = ("north", "east", "down", "yaw", "pitch")
 
 
@@ -105,6 +108,7 @@ def configure_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroParams:
     }
     spec.option.timestep = config.physics_dt
     spec.option.integrator = integrators[config.integrator]
+    spec.option.gravity = [0.0, 0.0, -PAPER_GRAVITY]
     for name, data in config.overrides:
         numeric = spec.numeric(name)
         if numeric is None:
@@ -143,10 +147,11 @@ def read_params_from_spec(spec: mujoco.MjSpec, config: VehicleConfig) -> HydroPa
         mass_total=tuple(values["mass_total"]),  # type: ignore[arg-type]
         damping_linear=tuple(values["damping_linear"]),  # type: ignore[arg-type]
         damping_quadratic=tuple(values["damping_quadratic"]),  # type: ignore[arg-type]
-        weight=values["weight"][0],
-        buoyancy=values["buoyancy"][0],
+        density=values["density"][0],
+        volume=values["volume"][0],
         z_gravity=values["z_gravity"][0],
         z_buoyancy=values["z_buoyancy"][0],
+        gravity=PAPER_GRAVITY,
     )
     if config.restoring_mode == "stable":
         params = params.with_stable_restoring(float(spec.numeric(STABLE_BG).data[0]))
@@ -162,6 +167,10 @@ def _check_params(params: HydroParams) -> None:
         )
     if min(params.damping_linear) < 0 or min(params.damping_quadratic) < 0:
         raise ValueError("damping coefficients must be >= 0")
+    if params.density < 0:
+        raise ValueError(f"hydro_density = {params.density} must be >= 0 (water, kg/m^3)")
+    if params.volume < 0:
+        raise ValueError(f"hydro_volume = {params.volume} must be >= 0 (displaced, m^3)")
 
 
 def build_vehicle(config: VehicleConfig, spec: mujoco.MjSpec | None = None):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import NamedTuple, Self
 
 import mujoco
 import numpy as np
@@ -54,7 +54,64 @@ _WATCHED_WARNINGS = (
 )
 
 
-class Simulator:
+class SteppedVehicle:
+    """What the mission vehicles share: the control period's substeps, the divergence checks
+    and their message, contacts, the context manager. A subclass sets ``config``, ``model``,
+    ``data``, ``_warning_numbers``, ``_warning_counts`` and ``_warning_total``."""
+
+    label = ""  # the vehicle, in a divergence message ("" for the paper's UUV)
+
+    def _set_control_dt(self, control_dt: float) -> None:
+        if not (control_dt > 0 and self.config.physics_dt > 0):
+            raise ValueError("control_dt and physics_dt must be > 0")
+        ratio = control_dt / self.config.physics_dt
+        self.n_substeps = round(ratio)
+        if self.n_substeps < 1 or abs(ratio - self.n_substeps) > 1e-9 * ratio:
+            raise ValueError(
+                f"control_dt {control_dt} must be a whole multiple of physics_dt "
+                f"{self.config.physics_dt}"
+            )
+        self.control_dt = control_dt
+
+    def close(self) -> None:
+        """Nothing to release by default."""
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _check_warnings(self) -> None:
+        """A MuJoCo warning was counted during the last step: diverged if it is a watched one."""
+        counts = [int(self._warning_numbers[int(w)]) for w in _WATCHED_WARNINGS]
+        for w, now, before in zip(_WATCHED_WARNINGS, counts, self._warning_counts, strict=True):
+            if now != before:
+                self._diverged(f"MuJoCo warning {w.name}")
+        self._warning_total = sum(self._warning_numbers)  # only unwatched ones changed
+
+    def _diverged(self, why: str) -> None:
+        raise SimulationDivergedError(self.divergence_message(why))
+
+    def divergence_message(self, why: str) -> str:
+        """What a divergence found now says (the batched paths report it in the same words)."""
+        return (
+            f"simulation diverged at t = {self.data.time:.3f} s: {why} "
+            f"({self.label}physics dt {self.config.physics_dt}, integrator "
+            f"{self.config.integrator})"
+        )
+
+    @property
+    def time(self) -> float:
+        return self.data.time
+
+    def contacts(self) -> list[tuple[int, int]]:
+        """Geom id pairs in contact now."""
+        con = self.data.contact
+        return [(int(con.geom1[i]), int(con.geom2[i])) for i in range(self.data.ncon)]
+
+
+class Simulator(SteppedVehicle):
     """One vehicle in MuJoCo with the paper's hydrodynamics.
 
     ``control_dt`` must be a whole multiple of ``config.physics_dt``. ``spec`` may carry a
@@ -69,16 +126,7 @@ class Simulator:
         spec: mujoco.MjSpec | None = None,
     ):
         self.config = config or VehicleConfig()
-        if not (control_dt > 0 and self.config.physics_dt > 0):
-            raise ValueError("control_dt and physics_dt must be > 0")
-        ratio = control_dt / self.config.physics_dt
-        self.n_substeps = round(ratio)
-        if self.n_substeps < 1 or abs(ratio - self.n_substeps) > 1e-9 * ratio:
-            raise ValueError(
-                f"control_dt {control_dt} must be a whole multiple of physics_dt "
-                f"{self.config.physics_dt}"
-            )
-        self.control_dt = control_dt
+        self._set_control_dt(control_dt)
         self.current_ned = tuple(
             float(c) for c in (current_ned if current_ned is not None else (0.0, 0.0, 0.0))
         )
@@ -114,12 +162,6 @@ class Simulator:
     def close(self) -> None:
         """Stop applying forces for this simulator (also done when it is collected)."""
         self.hydro.close()
-
-    def __enter__(self) -> Simulator:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
     def reset(
         self,
@@ -196,28 +238,6 @@ class Simulator:
         if sum(self._warning_numbers) != self._warning_total:
             self._check_warnings()
 
-    def _check_warnings(self) -> None:
-        """A MuJoCo warning was counted during the last step: diverged if it is a watched one."""
-        counts = [int(self._warning_numbers[int(w)]) for w in _WATCHED_WARNINGS]
-        for w, now, before in zip(_WATCHED_WARNINGS, counts, self._warning_counts, strict=True):
-            if now != before:
-                self._diverged(f"MuJoCo warning {w.name}")
-        self._warning_total = sum(self._warning_numbers)  # only unwatched ones changed
-
-    def _diverged(self, why: str) -> None:
-        raise SimulationDivergedError(self.divergence_message(why))
-
-    def divergence_message(self, why: str) -> str:
-        """What a divergence found now says (the batched paths report it in the same words)."""
-        return (
-            f"simulation diverged at t = {self.data.time:.3f} s: {why} "
-            f"(physics dt {self.config.physics_dt}, integrator {self.config.integrator})"
-        )
-
-    @property
-    def time(self) -> float:
-        return self.data.time
-
     # -- state -------------------------------------------------------------------------
     def state(self) -> VehicleState:
         """The current state in the paper's frames."""
@@ -232,8 +252,3 @@ class Simulator:
         nu1 = R.T @ frames.mj_to_ned(qvel[:3])
         w_b = frames.mj_to_ned(qvel[3:6])
         return VehicleState(self.data.time, *pos, phi, theta, psi, *nu1, *w_b)
-
-    def contacts(self) -> list[tuple[int, int]]:
-        """Geom id pairs in contact now."""
-        con = self.data.contact
-        return [(int(con.geom1[i]), int(con.geom2[i])) for i in range(self.data.ncon)]

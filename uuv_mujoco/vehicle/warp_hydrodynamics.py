@@ -126,8 +126,10 @@ def read_layout(model: mujoco.MjModel, instance: int | None = None) -> HydroLayo
     total = _numeric(model, prefix, "mass_total", 6)
     lin = _numeric(model, prefix, "damping_linear", 6)
     quad = _numeric(model, prefix, "damping_quadratic", 6)
-    W, B, zg, zb = (_numeric(model, prefix, k, 1)[0] for k in
-                    ("weight", "buoyancy", "z_gravity", "z_buoyancy"))  # fmt: skip
+    rho, volume, zg, zb = (_numeric(model, prefix, k, 1)[0] for k in
+                           ("density", "volume", "z_gravity", "z_buoyancy"))  # fmt: skip
+    if rho < 0 or volume < 0:
+        raise ValueError(f"{PLUGIN_NAME}: {prefix}density and {prefix}volume must be >= 0")
     stable_bg = _numeric(model, prefix, "stable_bg", 1)[0] if stable else zb
     mass = float(model.body_mass[b])
     arm = model.dof_armature[vadr : vadr + 3]
@@ -147,6 +149,9 @@ def read_layout(model: mujoco.MjModel, instance: int | None = None) -> HydroLayo
     g = model.opt.gravity
     gravity = math.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
     z_gravity = zb + stable_bg if stable else zg
+    # As hydrodynamics.c: B = rho |g| V, W = m |g| written B m / (rho V).
+    B = rho * gravity * volume
+    W = B * (mass / (rho * volume)) if rho * volume > 0 else mass * gravity
     surge = mujoco.mj_name2id(
         model, mujoco.mjtObj.mjOBJ_ACTUATOR, cfg["surge_actuator"] or f"{attach}surge_force"
     )

@@ -151,7 +151,7 @@ class ViewerApp:
         model = None
         if self.replay is None and self.runner.flight is not None:
             model = self.runner.flight.sim.model
-        hull = geometry.hull_mesh(model)
+        hull = geometry.hull_mesh(model) if model is not None else geometry.vehicle_hull(sc)
         self.nodes = MissionScene(self.server.scene, sc, hull)
         # The navigation overlay, only for a run/mission flown on an estimate.
         run = self.replay.run if self.replay is not None else None

@@ -62,6 +62,15 @@ def obstacle_mesh(ob: Obstacle) -> MeshPose:
     )
 
 
+def vehicle_hull(scenario: Scenario) -> MeshPose:
+    """The hull of the scenario's vehicle (``[vehicle] model``), from that vehicle's MJCF."""
+    if scenario.vehicle.model == "remus100":
+        from ..vehicle.remus100 import load_remus100
+
+        return hull_mesh(load_remus100(scene=False))
+    return hull_mesh()
+
+
 def hull_mesh(model: mujoco.MjModel | None = None) -> MeshPose:
     """The hull's visual geom from the compiled MJCF, in the body's FLU frame.
 

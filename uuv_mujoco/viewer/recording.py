@@ -41,7 +41,7 @@ def write_html_recording(
     # The serializer needs a server; bind an ephemeral local port and drop it right after.
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        nodes = MissionScene(server.scene, scenario, geometry.hull_mesh())
+        nodes = MissionScene(server.scene, scenario, geometry.vehicle_hull(scenario))
         nodes.set_plan(scenario, plan)
         centre, ext = geometry.workspace_box(scenario)
         span = float(max(ext[0], ext[1]))

@@ -41,7 +41,8 @@ class MissionScene:
             "/hull", hull.vertices, hull.faces, color=HULL_RGB, flat_shading=False
         )
         # The hull is 1.6 m in a 100 m scene: a label (a child, so it moves along) finds it.
-        scene.add_label("/hull/label", "UUV", position=(0.0, 0.0, 0.8))
+        label = "REMUS 100" if scenario.vehicle.model == "remus100" else "UUV"
+        scene.add_label("/hull/label", label, position=(0.0, 0.0, 0.8))
         self.los = scene.add_line_segments(
             "/los",
             np.zeros((1, 2, 3), np.float32),

@@ -9,6 +9,9 @@
 // Everything comes from the model: <prefix>* numerics (FRD body axes, about the body origin
 // CO), the <plugin> config (fin and propeller actuator names), the actuators' activations
 // (fin deflection in rad, shaft speed in rpm), the hull's joint, mass matrix and gravity.
+// Plugin state (3 per instance, per MjData): the current NED [m/s], as uuv.hydrodynamics'
+// first three; config key current ("0 0 0") sets it at reset. The forces see the velocity
+// relative to the water (irrotational: nu_r = nu - [R^T v_c, 0]).
 //
 // Added mass, exactly: MuJoCo carries what it can represent (isotropic translational
 // armature, rotational added inertia lumped into the body's inertia, rotational armature);
@@ -26,7 +29,9 @@
 
 #include "fossen.h"
 
-static const char* const kAttributes[] = {"numeric_prefix", "fins", "propeller"};
+static const char* const kAttributes[] = {"numeric_prefix", "fins", "propeller", "current"};
+
+enum { NSTATE = 3 };  // the current, NED [m/s] (as uuv.hydrodynamics' first three)
 
 int uuv_fossen_built_version(void) { return mjVERSION_HEADER; }
 
@@ -64,6 +69,22 @@ static const mjtNum* numeric(const mjModel* m, const char* prefix, const char* n
     *found_size = m->numeric_size[id];
   }
   return data;
+}
+
+// Exactly three numbers separated by white space; 1 on success (as in hydrodynamics.c).
+static int parse_vec3(const char* text, mjtNum out[3]) {
+  char* end = (char*)text;
+  for (int k = 0; k < 3; k++) {
+    const char* start = end;
+    out[k] = strtod(start, &end);
+    if (end == start || !isfinite(out[k])) {  // strtod takes "nan" and "inf"
+      return 0;
+    }
+  }
+  while (*end == ' ' || *end == '\t' || *end == '\n') {
+    end++;
+  }
+  return *end == 0;
 }
 
 static int is_unit(const mjtNum* v) {
@@ -221,8 +242,13 @@ static int setup_hull(const mjModel* m, const char* prefix, Fossen* h) {
   }
   h->rho = rho[0];
   h->volume = volume[0];
-  if (!(h->rho > 0) || h->volume < 0) {
-    mju_warning(PLUGIN_NAME ": %srho must be > 0 and %svolume >= 0", prefix, prefix);
+  if (!(h->rho > 0)) {
+    mju_warning(PLUGIN_NAME ": %srho = %g must be > 0 (water density, kg/m^3)", prefix, h->rho);
+    return -1;
+  }
+  if (h->volume < 0) {
+    mju_warning(PLUGIN_NAME ": %svolume = %g must be >= 0 (displaced volume, m^3)", prefix,
+                h->volume);
     return -1;
   }
   for (int k = 0; k < 3; k++) {
@@ -245,15 +271,15 @@ static int setup_hull(const mjModel* m, const char* prefix, Fossen* h) {
   h->cd_sway = cross[0];
   h->cd_heave = cross[1];
   h->strips = (int)cross[2];
-  if (!(h->length > 0) || !(h->diameter > 0) || !(h->area > 0) || h->cd0 < 0 ||
+  if (!(h->length > 0) || !(h->diameter > 0) || !(h->area >= 0) || h->cd0 < 0 ||
       !(h->oswald > 0) || h->cd_sway < 0 || h->cd_heave < 0 || h->strips < 1 ||
       h->strips != cross[2]) {
-    mju_warning(PLUGIN_NAME ": %shull (length, diameter, area > 0, cd0 >= 0, oswald > 0) or "
+    mju_warning(PLUGIN_NAME ": %shull (length, diameter > 0, area >= 0, cd0 >= 0, oswald > 0) or "
                             "%scrossflow (cd sway, cd heave >= 0, strips >= 1) out of range",
                 prefix, prefix);
     return -1;
   }
-  h->aspect = h->diameter * h->diameter / h->area;
+  h->aspect = h->area > 0 ? h->diameter * h->diameter / h->area : 0;  // area 0: no hull lift
   h->cl_alpha = mjPI * h->aspect / (1 + sqrt(1 + (h->aspect / 2) * (h->aspect / 2)));
   return 0;
 }
@@ -266,6 +292,27 @@ static int setup(const mjModel* m, int instance, Fossen* h) {
   int j0 = m->body_jntadr[body];
   h->qadr = m->jnt_qposadr[j0];
   h->vadr = m->jnt_dofadr[j0];
+  // Rigid: no body below the hull has a joint, so its block of M is constant in body axes.
+  h->rigid = 1;
+  h->leaf = 1;
+  h->body = body;
+  for (int b = body + 1; b < m->nbody; b++) {
+    int a = m->body_parentid[b];
+    while (a > body) {
+      a = m->body_parentid[a];
+    }
+    if (a == body) {
+      h->leaf = 0;
+      h->rigid = h->rigid && m->body_jntnum[b] == 0;
+    }
+  }
+  h->cached = 0;
+
+  const char* cur = config(m, instance, "current", "0 0 0");
+  if (!parse_vec3(cur, h->current)) {
+    mju_warning(PLUGIN_NAME ": current='%s', expected three finite numbers (NED, m/s)", cur);
+    return -1;
+  }
 
   // A vehicle attached with an MjSpec prefix (instance "<p>fossen") finds its own numerics
   // and actuators by default: "<p>fossen_*", "<p>rudder".
@@ -326,13 +373,14 @@ static int setup(const mjModel* m, int instance, Fossen* h) {
 
 static void fossen_compute(const mjModel* m, mjData* d, int instance, int capability) {
   (void)capability;
-  uuv_fossen_compute((const Fossen*)d->plugin_data[instance], m, d);
+  const mjtNum* current = d->plugin_state + m->plugin_stateadr[instance];
+  uuv_fossen_compute((Fossen*)d->plugin_data[instance], m, d, current);
 }
 
 static int fossen_nstate(const mjModel* m, int instance) {
   (void)m;
   (void)instance;
-  return 0;
+  return NSTATE;
 }
 
 static int fossen_init(const mjModel* m, mjData* d, int instance) {
@@ -371,9 +419,14 @@ static void fossen_copy(mjData* dest, const mjModel* m, const mjData* src, int i
 
 static void fossen_reset(const mjModel* m, mjtNum* state, void* data, int instance) {
   (void)m;
-  (void)state;
-  (void)data;
   (void)instance;
+  Fossen* h = (Fossen*)data;
+  for (int k = 0; k < NSTATE; k++) {
+    state[k] = h ? h->current[k] : 0;
+  }
+  if (h) {
+    h->cached = 0;  // the model may have changed since: M_b again at the next stage
+  }
 }
 
 mjPLUGIN_LIB_INIT(uuv_fossen) {

@@ -19,6 +19,7 @@ typedef struct {
 
 typedef struct {
   int qadr, vadr;
+  mjtNum current[3];  // the config's current (NED, m/s), written into the state at reset
   mjtNum rho, volume, r_cb[3];
   mjtNum added[36], keep[36];  // M_A (FRD, about the CO); 1 where C_A is kept
   mjtNum rest_flu[36];         // A' = M_A - M_carried, in FLU axes
@@ -32,9 +33,16 @@ typedef struct {
   mjtNum prop[PROP_SIZE];
   int prop_limited;
   mjtNum prop_lo, prop_hi;
+  // The hull's body-axes mass matrix M_b, and the Cholesky factor and inverse of M_b + A'. On
+  // a rigid hull (no joints below it) they are constant: computed at the first stage after
+  // init or reset (cached = 1), else at every stage.
+  int rigid, cached, chol_ok;
+  mjtNum Mb[36], chol[36], inv[36];
+  int body, leaf;  // the hull's body id; 1 if it has no child bodies (closed-form bias)
 } Fossen;
 
-// Add the hydrodynamic generalized forces of instance h to d->qfrc_passive.
-void uuv_fossen_compute(const Fossen* h, const mjModel* m, mjData* d);
+// Add the hydrodynamic generalized forces of instance h to d->qfrc_passive, in the water
+// moving at current (NED, m/s).
+void uuv_fossen_compute(Fossen* h, const mjModel* m, mjData* d, const mjtNum current[3]);
 
 #endif  // UUV_FOSSEN_H_

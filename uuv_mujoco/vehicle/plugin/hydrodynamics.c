@@ -4,7 +4,7 @@
 // oracle). Every expression keeps the Python operation order so that, built with
 // -ffp-contract=off, the doubles are identical to the Python kernels'.
 // Coefficients come from the model only: <prefix>* numerics, the hull's mass and inertia,
-// the translational armature.
+// the translational armature, and gravity (buoyancy rho V |g|, so neutral in any scene).
 //
 // Plugin state (6 per instance): current NED [m/s], external force body FRD [N].
 
@@ -186,12 +186,22 @@ static int setup(const mjModel* m, int instance, Hydro* h) {
   const mjtNum* total = numeric(m, prefix, "mass_total", 6);
   const mjtNum* lin = numeric(m, prefix, "damping_linear", 6);
   const mjtNum* quad = numeric(m, prefix, "damping_quadratic", 6);
-  const mjtNum* W = numeric(m, prefix, "weight", 1);
-  const mjtNum* B = numeric(m, prefix, "buoyancy", 1);
+  const mjtNum* rho = numeric(m, prefix, "density", 1);
+  const mjtNum* volume = numeric(m, prefix, "volume", 1);
   const mjtNum* zg = numeric(m, prefix, "z_gravity", 1);
   const mjtNum* zb = numeric(m, prefix, "z_buoyancy", 1);
   const mjtNum* stable_bg = stable ? numeric(m, prefix, "stable_bg", 1) : zb;
-  if (!total || !lin || !quad || !W || !B || !zg || !zb || !stable_bg) {
+  if (!total || !lin || !quad || !rho || !volume || !zg || !zb || !stable_bg) {
+    return -1;
+  }
+  if (rho[0] < 0) {
+    mju_warning(PLUGIN_NAME ": %sdensity = %g must be >= 0 (water density, kg/m^3)", prefix,
+                rho[0]);
+    return -1;
+  }
+  if (volume[0] < 0) {
+    mju_warning(PLUGIN_NAME ": %svolume = %g must be >= 0 (displaced volume, m^3)", prefix,
+                volume[0]);
     return -1;
   }
 
@@ -235,9 +245,13 @@ static int setup(const mjModel* m, int instance, Hydro* h) {
   const mjtNum* g = m->opt.gravity;
   mjtNum gravity = sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
   mjtNum z_gravity = stable ? zb[0] + stable_bg[0] : zg[0];
-  h->buoyancy = B[0];
-  h->bg = z_gravity * W[0] - zb[0] * B[0];
-  h->net_down = mass * gravity - B[0];
+  // hydrodynamics.HydroParams: B = rho |g| V with the model's own gravity, W = m |g| written
+  // B m / (rho V), so that a neutral hull (m = rho V) has W == B to the last bit.
+  mjtNum B = rho[0] * gravity * volume[0], displaced = rho[0] * volume[0];
+  mjtNum W = displaced > 0 ? B * (mass / displaced) : mass * gravity;
+  h->buoyancy = B;
+  h->bg = z_gravity * W - zb[0] * B;
+  h->net_down = mass * gravity - B;
 
   const char* surge = config(m, instance, "surge_actuator", dflt_surge);
   h->surge = mj_name2id(m, mjOBJ_ACTUATOR, surge);
