@@ -177,8 +177,8 @@ def test_the_step_response_on_fins_reports_the_fin_limit(tmp_path: Path) -> None
         assert m[angle]["rise_time"] < 6.0 and m[angle]["overshoot"] < 0.05
     assert np.abs(rows[:, 13:15]).max() <= limit + 1e-12
     assert rows[-1, 5] == pytest.approx(remus_step.SURGE_SPEED, abs=0.15)
-    code = main(["step-response", "--vehicle", "remus100", "--out", str(tmp_path / "s"),
-                 "--quiet"])  # fmt: skip
+    code = main(["step-response", "--vehicle", "remus100", "--no-missions", "--out",
+                 str(tmp_path / "s"), "--quiet"])  # fmt: skip
     assert code == 0 and "time at the fin limit" in (tmp_path / "s" / "table.md").read_text()
 
 
