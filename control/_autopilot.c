@@ -317,18 +317,24 @@ static double attitude(const double *c, Py_ssize_t n, Py_ssize_t k, double e, do
   return np_clip(out, -lim, lim);
 }
 
-/* Vehicle k's surge loop (SurgeBatch.update). */
-static double surge(const Arrays *A, Py_ssize_t k, double u, double dt) {
-  Py_ssize_t n = A->n;
-  const double *P = A->par;
-  double u_d = AT(P, UD, k), e = u_d - u, *integral = &AT(A->fs, INTEGRAL, k);
-  double base = AT(P, XU, k) * u_d + AT(P, XUU, k) * fabs(u_d) * u_d + AT(P, KP, k) * e;
-  double trial = *integral + AT(P, KI, k) * e * dt, out = base + trial;
-  double lo = AT(P, TMIN, k), hi = AT(P, TMAX, k);
+/* One surge loop (SurgeBatch.update's arithmetic for one vehicle); advances *integral. */
+static double surge_loop(double u_d, double kp, double ki, double lo, double hi, double xu,
+                         double xuu, double *integral, double u, double dt) {
+  double e = u_d - u;
+  double base = xu * u_d + xuu * fabs(u_d) * u_d + kp * e;
+  double trial = *integral + ki * e * dt, out = base + trial;
   int hold = (out > hi && e >= 0.0) || (out < lo && e <= 0.0);
   if (!hold) *integral = trial;
   out = np_min(np_max(base + *integral, lo), hi);
   return isnan(out) ? 0.0 : out;
+}
+
+/* Vehicle k's surge loop. */
+static double surge(const Arrays *A, Py_ssize_t k, double u, double dt) {
+  Py_ssize_t n = A->n;
+  const double *P = A->par;
+  return surge_loop(AT(P, UD, k), AT(P, KP, k), AT(P, KI, k), AT(P, TMIN, k), AT(P, TMAX, k),
+                    AT(P, XU, k), AT(P, XUU, k), &AT(A->fs, INTEGRAL, k), u, dt);
 }
 
 /* A C-contiguous buffer of `count` float64 (or int64) items; 0 on success. */
@@ -412,7 +418,49 @@ finally:
   return result;
 }
 
+/* surge(u_d, kp, ki, tau_min, tau_max, xu, xuu, integral, u, out, dt): N surge loops
+ * (SurgeBatch.update); integral (N) advanced and out (N) written in place. */
+static PyObject *surge_batch(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
+  (void)self;
+  static const char *names[10] = {"u_d", "kp", "ki", "tau_min", "tau_max",
+                                  "xu",  "xuu", "integral", "u", "out"};
+  if (nargs != 11) {
+    PyErr_Format(PyExc_TypeError, "surge: expected 11 arguments, got %zd", nargs);
+    return NULL;
+  }
+  double dt = PyFloat_AsDouble(args[10]);
+  if (PyErr_Occurred()) return NULL;
+  if (!(dt > 0.0)) {
+    PyErr_SetString(PyExc_ValueError, "dt must be positive");
+    return NULL;
+  }
+  Py_buffer v[10];
+  for (int i = 0; i < 10; i++) v[i].obj = NULL;
+  PyObject *result = NULL;
+  if (PyObject_GetBuffer(args[0], &v[0], PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return NULL;
+  Py_ssize_t n = v[0].len / 8;
+  PyBuffer_Release(&v[0]);
+  v[0].obj = NULL;
+  for (int i = 0; i < 10; i++)
+    if (take(args[i], &v[i], i == 7 || i == 9, 0, n, names[i]) < 0) goto finally;
+  const double *p[7];
+  for (int i = 0; i < 7; i++) p[i] = v[i].buf;
+  double *integral = v[7].buf, *out = v[9].buf;
+  const double *u = v[8].buf;
+  for (Py_ssize_t k = 0; k < n; k++)
+    out[k] = surge_loop(p[0][k], p[1][k], p[2][k], p[3][k], p[4][k], p[5][k], p[6][k],
+                        &integral[k], u[k], dt);
+  result = Py_None;
+  Py_INCREF(result);
+finally:
+  for (int i = 0; i < 10; i++)
+    if (v[i].obj != NULL) PyBuffer_Release(&v[i]);
+  return result;
+}
+
 static PyMethodDef methods[] = {
+    {"surge", (PyCFunction)(void (*)(void))surge_batch, METH_FASTCALL,
+     "N surge loops in place (see control.autopilot_compiled.surge_update)."},
     {"step", (PyCFunction)(void (*)(void))step, METH_FASTCALL,
      "One control period of N vehicles' autopilot (see control.autopilot_compiled)."},
     {NULL, NULL, 0, NULL},

@@ -32,13 +32,27 @@ from control.surge_batch import SurgeBatch
 
 try:
     from control._autopilot import step as _step_c
+    from control._autopilot import surge as _surge_c
 
     KERNEL = "c"
 except ImportError:  # not built: the numpy batch itself
-    _step_c = None
+    _step_c = _surge_c = None
     KERNEL = "python"
 
-__all__ = ["KERNEL", "BatchAutopilot", "step_numpy"]
+__all__ = ["KERNEL", "BatchAutopilot", "step_numpy", "surge_update"]
+
+
+def surge_update(surge: SurgeBatch, u: np.ndarray, dt: float) -> np.ndarray:
+    """``surge.update(u, dt)`` (N,) bit for bit, in one compiled call when built: the
+    integrators advance in place (``surge``'s arrays must be float64, C-contiguous)."""
+    if _surge_c is None:
+        return surge.update(u, dt)
+    out = np.empty(surge.n)
+    s = surge
+    _surge_c(s.u_d, s.kp, s.ki, s.tau_min, s.tau_max, s.xu, s.xuu, s.integral,
+             np.ascontiguousarray(u, dtype=np.float64), out, float(dt))  # fmt: skip
+    return out
+
 
 # Row layouts shared with control/_autopilot.c (its enums).
 _PARAMS = ("r2", "dh", "dv", "law_dh", "law_dv", "gh", "gv", "hmax", "vmax", "sinb", "sina",

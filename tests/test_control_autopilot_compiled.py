@@ -209,3 +209,38 @@ def test_bad_input() -> None:
         autopilot.step(np.zeros((3, 13)), 0.1)
     with pytest.raises(ValueError, match="dt"):
         autopilot.step(np.zeros((4, 13)), 0.0)
+
+
+@needs_c
+def test_compiled_surge_update_equals_the_numpy_batch() -> None:
+    """``surge_update`` (the vector env's speed loop) against ``SurgeBatch.update``: the same
+    bits of tau1 and of the integrators, through both saturations, NaN speeds and set points
+    changed between calls."""
+    from test_control_batched import random_surges
+
+    from control.autopilot_compiled import surge_update
+
+    rng = np.random.default_rng(12)
+    n = 48
+    surges = random_surges(rng, n)
+    oracle, compiled = SurgeBatch(surges), SurgeBatch(surges)
+    u = rng.uniform(-0.5, 2.0, n)
+    saturated = 0
+    for t in range(300):
+        if t == 100:
+            oracle.u_d[::3] = compiled.u_d[::3] = 0.0
+        if t == 200:
+            u[5] = np.nan
+        want = oracle.update(u, 0.05)
+        got = surge_update(compiled, u, 0.05)
+        np.testing.assert_array_equal(got.view(np.int64), want.view(np.int64), f"tau1, step {t}")
+        np.testing.assert_array_equal(
+            compiled.integral.view(np.int64), oracle.integral.view(np.int64)
+        )
+        saturated += int(np.count_nonzero((want == oracle.tau_max) | (want == oracle.tau_min)))
+        u = u + 0.05 * (want - 70.0 * u - 100.0 * np.abs(u) * u) / 215.0 + rng.normal(0, 0.05, n)
+    assert saturated > 0
+    with pytest.raises(ValueError, match="dt must be positive"):
+        surge_update(compiled, u, 0.0)
+    with pytest.raises(ValueError, match=r"^u: expected 48"):
+        surge_update(compiled, u[:3], 0.05)

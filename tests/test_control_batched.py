@@ -146,14 +146,19 @@ def test_pd_and_mixed_attitude_batches_match_in_a_closed_loop() -> None:
     assert _fly_attitude(mixed, batch, rng) > 0
 
 
-def test_surge_batch_matches_with_saturation_and_set_point_changes() -> None:
-    rng = np.random.default_rng(4)
-    surges = [
+def random_surges(rng: np.random.Generator, n: int) -> list[SurgeController]:
+    """n surge loops with random gains, limits and set points (some saturate)."""
+    return [
         SurgeController(u_d=rng.uniform(-0.5, 2.0), kp=rng.uniform(0, 800), ki=rng.uniform(0, 400),
                         tau_min=-rng.uniform(30, 800), tau_max=rng.uniform(30, 800),
                         xu=rng.uniform(0, 100), xuu=rng.uniform(0, 150))
-        for _ in range(N)
+        for _ in range(n)
     ]  # fmt: skip
+
+
+def test_surge_batch_matches_with_saturation_and_set_point_changes() -> None:
+    rng = np.random.default_rng(4)
+    surges = random_surges(rng, N)
     batch = SurgeBatch.from_controllers(surges)
     u = rng.uniform(-0.5, 2.0, N)
     at_max = at_min = 0

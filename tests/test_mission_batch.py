@@ -173,6 +173,7 @@ def test_sweep_batched_in_process_gives_the_same_table_and_resumes(tmp_path: Pat
     assert table(tmp_path / "b8" / "runs.csv") == ref
 
 
+@pytest.mark.exclusive  # a local Ray with 2 CPUs
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs ray")
 def test_sweep_batched_on_ray_gives_the_same_table(tmp_path: Path) -> None:
     from uuv_mujoco.campaigns.execute import ray_session
@@ -201,3 +202,50 @@ def test_bad_batch_is_one_line_and_exit_2(tmp_path: Path, bad: str, capsys) -> N
     assert not (tmp_path / "out").exists()
     with pytest.raises(ValueError, match=r"^batch: must be a whole number >= 1"):
         run_sweep(load_campaign(path), tmp_path / "out", workers=0, batch=0)
+
+
+def test_missions_with_one_plan_key_are_planned_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A campaign's common seeds: the same route for other controllers and currents is
+    planned once per batch, and each mission still equals its run alone."""
+    import uuv_mujoco.mission.batch_flights as bf
+    from uuv_mujoco.mission.routing import plan_key
+
+    base = _bundled("paper_mission.toml", 6.0)
+    pd = _bundled("paper_mission.toml", 6.0, controller={"type": "pd"})
+    drift = _bundled("paper_mission.toml", 6.0, current={"velocity_ned": [0.0, 0.3, 0.0]})
+    assert plan_key(base) == plan_key(pd) == plan_key(drift) is not None
+    # What plan_route reads changes the key: the seed, the planner, the route, the water.
+    assert plan_key(base, 99) != plan_key(base)
+    for section, entries in (
+        ("planner", {"range": 3.0}),
+        ("guidance", {"acceptance_radius": 2.5}),
+        ("route", {"goal": [100.0, -40.0, 12.0]}),
+        ("workspace", {"depth": [0.0, 16.0]}),
+    ):
+        changed = _bundled("paper_mission.toml", 6.0, **{section: entries})
+        assert plan_key(changed) != plan_key(base), section
+    calls: list[int] = []
+    real = bf.plan_route
+
+    def counted(sc: Scenario, seed: int | None = None):
+        calls.append(seed)
+        return real(sc, seed)
+
+    alone = [run_mission(sc) for sc in (base, pd, drift, base)]
+    monkeypatch.setattr(bf, "plan_route", counted)
+    batched = run_missions([base, pd, drift, base], seeds=[None, None, None, 4])
+    assert len(calls) == 2  # one plan for the first three, one for seed 4
+    for a, b in zip(alone[:3], batched[:3], strict=True):
+        _assert_same(a, b)
+    assert batched[0].plan is not batched[1].plan  # copies: a flight cannot touch another's
+    _assert_same(run_mission(base, 4), batched[3])
+
+
+def test_chunks_keep_a_seed_together() -> None:
+    from uuv_mujoco.campaigns.batched import chunks
+
+    c = load_campaign(scenarios_dir().parent / "campaigns" / "controllers_in_currents.toml")
+    got = chunks(c.runs, 8)
+    assert sorted(s.key for chunk in got for s in chunk) == sorted(s.key for s in c.runs)
+    assert [len(chunk) for chunk in got] == [8] * 7 + [4]
+    assert max(len({s.seed for s in chunk}) for chunk in got) == 2  # not 5, as in campaign order

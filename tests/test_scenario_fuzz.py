@@ -7,7 +7,7 @@ import math
 import tomllib
 from pathlib import Path
 
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from uuv_mujoco import paths
@@ -65,6 +65,8 @@ def _check(data: object) -> None:
     value=values,
     delete=st.booleans(),
 )
+# Found by this test: a water column thinner than the hull reached the planner unchecked.
+@example(path=("workspace", "depth", 1), value=1.0, delete=False)
 def test_mutated_scenario(path: tuple, value: object, delete: bool) -> None:
     data = copy.deepcopy(BASE)
     cur = data

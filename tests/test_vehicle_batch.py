@@ -177,3 +177,25 @@ def test_bad_input_is_refused_naming_the_argument() -> None:
             assert_array_equal(sim.data.qvel, qvel)
     with pytest.raises(RuntimeError, match="closed"):
         batch.step(np.zeros((2, 3)))
+
+
+def test_five_dof_states_in_c_equal_each_simulators_state() -> None:
+    """An all-5-DOF batch takes its states from C (``states5``): bit for bit
+    ``Simulator.state`` and the numpy rows (``_states_5dof``), on random poses and speeds."""
+    from uuv_mujoco.vehicle.batch import _states_5dof
+
+    rng = np.random.default_rng(7)
+    sims = [_vehicle(i, rng)() for i in (1, 5, 9, 13)]  # odd: 5-DOF, no obstacles
+    with BatchSimulator(sims, nthread=2) as batch:
+        for k in range(200):
+            for sim in sims:  # any pose: angles past pi, speeds either way, exact zeros
+                sim.data.qpos[:5] = rng.uniform(-4.0, 4.0, 5) * (k % 7 != 0)
+                sim.data.qvel[:5] = rng.uniform(-2.0, 2.0, 5) * (k % 5 != 0)
+            got = batch.states()
+            raw = np.zeros((len(sims), 14))
+            batch._batch.raw_states(raw)
+            assert_array_equal(got.view(np.int64), _states_5dof(raw).view(np.int64))
+            for i, sim in enumerate(sims):
+                want = np.array(sim.state(), dtype=float)
+                assert_array_equal(got[i].view(np.int64), want.view(np.int64), f"{i} {k}")
+            batch.step(np.zeros((len(sims), 3)))

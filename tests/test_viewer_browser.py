@@ -383,6 +383,7 @@ def test_play_advances_the_simulation(page: Page, fresh: ViewerApp) -> None:
     assert not app.runner.playing
 
 
+@pytest.mark.exclusive  # frame rates against fixed floors
 def test_update_rate_and_screenshot(page: Page, fresh: ViewerApp) -> None:
     app = fresh
     click(page, "Play")

@@ -1,11 +1,12 @@
 """`uuv-sim sweep --batch K`: K runs per Ray task (or per in-process chunk), flown together.
 
-A chunk is K consecutive runs of the campaign's order. Its scenarios are loaded one by one,
-then ``mission.run_missions`` plans each and flies them in lockstep on one BatchSimulator, so
-each run's metrics are those ``run_one`` gives (the wall times aside): ``runs.csv`` does not
-depend on K. A run whose scenario does not load is its own error record, as in ``run_one``;
-if the batch itself raises (a scene MuJoCo cannot build, say), the chunk is run again one
-run at a time with ``run_one``, so every run gets exactly the record it would get alone.
+A chunk is K runs, those of one seed kept together (``chunks``). Its scenarios are loaded one
+by one, then ``mission.run_missions`` plans each distinct route once and flies them in
+lockstep on one BatchSimulator, so each run's metrics are those ``run_one`` gives (the wall
+times aside): ``runs.csv`` does not depend on K. A run whose scenario does not load is its
+own error record, as in ``run_one``; if the batch itself raises (a scene MuJoCo cannot build,
+say), the chunk is run again one run at a time with ``run_one``, so every run gets exactly
+the record it would get alone.
 
 Records reach the journal when their chunk ends: a SIGKILL loses at most the chunks in
 flight (K runs per worker), never a record already written.
@@ -144,7 +145,14 @@ def run_chunk(
 
 
 def chunks(specs: Sequence[RunSpec], k: int) -> list[list[RunSpec]]:
-    return [list(specs[i : i + k]) for i in range(0, len(specs), k)]
+    """Chunks of ``k`` runs, the runs of one seed next to each other (in campaign order
+    within a seed, seeds in order of first appearance): with common seeds they share a
+    plan, which ``run_missions`` plans once per chunk. Only the grouping changes."""
+    by_seed: dict[int, list[RunSpec]] = {}
+    for spec in specs:
+        by_seed.setdefault(spec.seed, []).append(spec)
+    grouped = [spec for group in by_seed.values() for spec in group]
+    return [grouped[i : i + k] for i in range(0, len(grouped), k)]
 
 
 def execute_batched(

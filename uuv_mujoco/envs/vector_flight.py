@@ -19,6 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from control.autopilot_compiled import surge_update
 from control.surge import SurgeController
 from control.surge_batch import SurgeBatch
 
@@ -115,7 +116,7 @@ class BatchFlight:
                 u = st[:, _U].copy()
                 for i in self._nav:
                     u[i] = envs[i]._estimate.u  # type: ignore[union-attr]
-                ctrl[:, 0] = np.where(self._has_surge, surge.update(u, dt), ctrl[:, 0])
+                ctrl[:, 0] = np.where(self._has_surge, surge_update(surge, u, dt), ctrl[:, 0])
             diverged = batch.step(ctrl, raise_on_divergence=False) & running
             new = batch.states()
             for i in np.flatnonzero(diverged).tolist() if diverged.any() else ():

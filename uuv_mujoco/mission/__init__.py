@@ -10,7 +10,7 @@ from .batch_flights import run_missions
 from .flight import Flight, ProgressFn, run_mission
 from .log import COLUMNS, MissionLog
 from .result import MissionEvent, MissionResult
-from .routing import RoutePlan, plan_route
+from .routing import RoutePlan, plan_key, plan_route
 
 __all__ = [
     "COLUMNS",
@@ -20,6 +20,7 @@ __all__ = [
     "MissionResult",
     "ProgressFn",
     "RoutePlan",
+    "plan_key",
     "plan_route",
     "run_mission",
     "run_missions",

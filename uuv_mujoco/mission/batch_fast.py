@@ -137,7 +137,7 @@ def fly_fast(
     log = _Log(cap, n)
     batch: BatchSimulator | None = None
     nrows = [0] * n  # each flight's log rows once it has ended
-    states = np.zeros((n, 13))  # what the autopilot reads (v, w, p left out: the log's)
+    states = np.zeros((n, 13))  # what the autopilot reads
     k = 0
     try:
         while True:
@@ -146,7 +146,8 @@ def fly_fast(
             full = fl.full
             raw = log.raw[k] if full else fl.raw
             batch._batch.raw_states(raw)
-            s = _autopilot_states(raw, states[: len(fl.ids)])
+            s = states[: len(fl.ids)]
+            batch._batch.states5(s)  # Simulator.state of each, in C (vehicle.batch.states)
             out = log.out[k] if full else fl.out
             ctrl = log.ctrl[k] if full else fl.ctrl
             _step_c(fl.stride, fl.flat_table, fl.params, fl.flags, fl.pitch, fl.yaw,
@@ -221,32 +222,15 @@ class _Log:
 _LOG_STATES = [_T, _X, _Y, _Z, _THETA, _PSI, _U, _V, _W, _Q, _R, 0, 0, 0, _PHI, _P]
 
 
-def _autopilot_states(raw: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """The state columns the autopilot reads (x y z theta psi u q r) from raw rows, with
-    ``vehicle.batch._states_5dof``'s arithmetic in its order."""
-    psi, theta = raw[:, 4], raw[:, 5]
-    xd, yd, zd, psid = raw[:, 8], raw[:, 9], raw[:, 10], raw[:, 11]
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
-    out[:, 1:4] = raw[:, 1:4]
-    out[:, _THETA] = theta
-    out[:, _PSI] = psi
-    out[:, _U] = cp * ct * xd + sp * ct * yd - st * zd
-    out[:, _Q] = raw[:, 12]
-    np.multiply(ct, psid, out=out[:, _R])
-    return out
-
-
 def _step(batch: BatchSimulator, ctrl: np.ndarray) -> bool:
     """``batch.step(ctrl, raise_on_divergence=False)``, its checks only when the C side
     flags something (or contacts of the last step are to be cleared); True when there are
     divergences or contacts to hand to the flights."""
     out = batch._out
-    batch._batch.step(ctrl, out)
+    if not batch._batch.step(ctrl, out, batch._totals) and not batch._touched:
+        return False  # the usual step: nothing flagged, touched or warned
     touched = out[:, 2].any()
     flagged = (out[:, 0] != 0.0) | (out[:, 1] != batch._totals)
-    if not (touched or batch._touched or flagged.any()):  # the usual step
-        return False
     batch._touched = touched  # type: ignore[attr-defined]
     batch._copy_contacts(out[:, 2])
     batch.divergence = {}

@@ -20,6 +20,7 @@ missions with different ``timing.control_dt`` fly in one batch per control perio
 
 from __future__ import annotations
 
+import copy
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -37,7 +38,7 @@ from . import metrics
 from .batch_fast import fly_fast, takes
 from .flight import Flight, flight_result
 from .result import MissionEvent, MissionResult
-from .routing import RoutePlan, plan_route
+from .routing import RoutePlan, plan_key, plan_route
 
 ProgressFn = Callable[[float, float], None]
 
@@ -94,8 +95,9 @@ def run_missions(
     """``[run_mission(sc, seed, plan=plan) for ...]`` over ``scenarios``, ``seeds`` and
     ``plans`` (each None by default: the scenario's seed, a new plan), flown together.
 
-    Planning stays per mission and sequential; the flights share one ``BatchSimulator``
-    (``nthread`` threads, the caller's included; default one per CPU, at most one per flight).
+    Planning is sequential, once per distinct ``plan_key``; the flights share one
+    ``BatchSimulator`` (``nthread`` threads, the caller's included; default one per CPU, at
+    most one per flight).
     ``progress(t, limit)`` follows the batch's clock against the longest time limit.
     ``wall_time_s`` of a mission: its own planning and scoring plus an equal share of the
     batch's flying time.
@@ -105,13 +107,14 @@ def run_missions(
     if len(given) != len(got):
         raise ValueError(f"plans: {len(given)} plans for {len(got)} scenarios")
     scs, routes, plan_s = [], [], []
+    planned: dict[str, RoutePlan] = {}  # plan_key -> the plan, planned once per batch
     for sc, seed, plan in zip(scenarios, got, given, strict=True):
         t0 = time.perf_counter()
         if seed is not None and seed != sc.seed and sc.document is not None:
             sc = sc.with_overrides(seed=seed)  # as run_mission does
         seed = sc.seed if seed is None else seed
         scs.append((sc, seed))
-        routes.append(plan if plan is not None else plan_route(sc, seed))
+        routes.append(plan if plan is not None else _shared_plan(sc, seed, planned))
         plan_s.append(time.perf_counter() - t0)
     flights: dict[int, Flight] = {}
     build_s = [0.0] * len(scs)
@@ -136,6 +139,20 @@ def run_missions(
         result.metrics["wall_time_s"] = own + (fly_share if i in flights else 0.0)
         out.append(result)
     return out
+
+
+def _shared_plan(sc: Scenario, seed: int, planned: dict[str, RoutePlan]) -> RoutePlan:
+    """``plan_route(sc, seed)``, planned once for all the batch's missions with the same
+    ``plan_key`` (a campaign's common seeds: each controller, law and current flies the
+    same route); each mission gets its own copy. A plan cut by the planner's clock depends
+    on timing, not only on its inputs, so it is never shared."""
+    key = plan_key(sc, seed)
+    if key is not None and key in planned:
+        return copy.deepcopy(planned[key])
+    plan = plan_route(sc, seed)
+    if key is not None and not plan.hit_time_cap:
+        planned[key] = copy.deepcopy(plan)
+    return plan
 
 
 def _fly_all(flights: list[Flight], nthread: int | None, progress: ProgressFn | None) -> None:

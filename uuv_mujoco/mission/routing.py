@@ -6,7 +6,9 @@ same plan on any machine; the time budget is only a safety cap (hitting it is re
 
 from __future__ import annotations
 
+import hashlib
 import math
+import pickle
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,6 +51,26 @@ class RoutePlan:
             "planning_time_s": self.planning_time_s,
             "hit_time_cap": self.hit_time_cap,
         }
+
+
+def plan_key(scenario: Scenario, seed: int | None = None) -> str | None:
+    """A digest of everything ``plan_route(scenario, seed)`` reads, so two missions with the
+    same key get the same plan (``run_missions`` plans such a group once); None when those
+    inputs cannot be pickled (then nothing is shared). Keep it in step with ``plan_route``.
+    """
+    sc = scenario
+    inputs = (
+        sc.seed if seed is None else seed,
+        sc.route,
+        sc.workspace,
+        sc.planner,
+        sc.guidance.acceptance_radius,
+        sc.known_obstacles(),
+    )
+    try:
+        return hashlib.sha256(pickle.dumps(inputs, protocol=5)).hexdigest()
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return None
 
 
 def plan_route(scenario: Scenario, seed: int | None = None) -> RoutePlan:

@@ -368,6 +368,13 @@ def _check_vehicle(s: Scenario) -> None:
 def _check_states(s: Scenario, f: ScenarioFile) -> None:
     """Start, goal, waypoints and initial position must be valid states (planner's checker)."""
     planned = s.route.planned
+    lo, hi = s.centre_depth_bounds()
+    if lo > hi:
+        raise FieldError(
+            "workspace.depth",
+            f"{s.workspace.min_depth:g}..{s.workspace.seabed_depth:g} m leaves no depth for a "
+            f"vehicle of planner.vehicle_radius {s.planner.vehicle_radius:g} m",
+        )
     # Fixed waypoints are not planned, so only the vehicle itself (no clearance) must fit.
     problem = s.planning_problem(clearance=None if planned else 0.0)
     points: list[tuple[str, FloatArray]]
@@ -381,13 +388,6 @@ def _check_states(s: Scenario, f: ScenarioFile) -> None:
             points[0] = ("vehicle.initial.position", s.route.waypoints[0])
     if planned and s.vehicle.initial.position is not None:
         points.append(("vehicle.initial.position", s.vehicle.initial.position))
-    lo, hi = s.centre_depth_bounds()
-    if lo > hi:
-        raise FieldError(
-            "workspace.depth",
-            f"{s.workspace.min_depth:g}..{s.workspace.seabed_depth:g} m leaves no depth for a "
-            f"vehicle of planner.vehicle_radius {s.planner.vehicle_radius:g} m",
-        )
     r = s.planner.vehicle_radius
     ws = s.workspace
     for loc, p in points:

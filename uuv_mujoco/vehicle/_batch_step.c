@@ -278,10 +278,12 @@ static int doubles(PyObject* obj, Py_buffer* view, Py_ssize_t n, int flags, cons
   return 0;
 }
 
-// step(ctrl (n, 3), out (n, 3)): one control period of every vehicle.
+// step(ctrl (n, 3), out (n, 3)[, totals (n,)]): one control period of every vehicle.
+// Returns how many vehicles the caller must look at: flagged, with contacts, or (totals
+// given) with a warning total other than totals[i].
 static PyObject* Batch_step(Batch* b, PyObject* const* args, Py_ssize_t nargs) {
-  if (nargs != 2) {
-    PyErr_SetString(PyExc_TypeError, "step(ctrl, out)");
+  if (nargs != 2 && nargs != 3) {
+    PyErr_SetString(PyExc_TypeError, "step(ctrl, out[, totals])");
     return NULL;
   }
   if (b->vehicle == NULL || b->closed) {
@@ -298,6 +300,12 @@ static PyObject* Batch_step(Batch* b, PyObject* const* args, Py_ssize_t nargs) {
   }
   b->ctrl = (const double*)ctrl.buf;
   b->out = out.buf;
+  Py_buffer totals = {0};
+  if (nargs == 3 && doubles(args[2], &totals, (Py_ssize_t)b->nvehicle, 0, "totals")) {
+    PyBuffer_Release(&ctrl);
+    PyBuffer_Release(&out);
+    return NULL;
+  }
   Py_BEGIN_ALLOW_THREADS;
   pthread_mutex_lock(&b->lock);
   b->next = 0;
@@ -312,14 +320,23 @@ static PyObject* Batch_step(Batch* b, PyObject* const* args, Py_ssize_t nargs) {
   }
   pthread_mutex_unlock(&b->lock);
   Py_END_ALLOW_THREADS;
+  long look = 0;
+  const double* row = b->out;
+  const double* total = totals.obj != NULL ? totals.buf : NULL;
+  for (int i = 0; i < b->nvehicle; i++, row += 3) {
+    look += row[0] != 0.0 || row[2] != 0.0 || (total != NULL && row[1] != total[i]);
+  }
   PyBuffer_Release(&ctrl);
   PyBuffer_Release(&out);
+  if (totals.obj != NULL) {
+    PyBuffer_Release(&totals);
+  }
   for (int i = 0; i < b->nvehicle; i++) {
     if (b->vehicle[i].out_of_memory) {
       return PyErr_NoMemory();
     }
   }
-  Py_RETURN_NONE;
+  return PyLong_FromLong(look);
 }
 
 static int vehicle_index(Batch* b, PyObject* arg, int* i) {
@@ -382,6 +399,47 @@ static PyObject* Batch_raw_states(Batch* b, PyObject* arg) {
   Py_RETURN_NONE;
 }
 
+// states5(out (n, 13)): Simulator.state of 5-DOF vehicles (qpos x, y, z, psi, theta), the
+// arithmetic of batch._states_5dof in its order (-ffp-contract=off, libm's sin and cos).
+static PyObject* Batch_states5(Batch* b, PyObject* arg) {
+  Py_buffer out;
+  if (b->vehicle == NULL) {
+    PyErr_SetString(PyExc_RuntimeError, "Batch is not initialised");
+    return NULL;
+  }
+  for (int i = 0; i < b->nvehicle; i++) {
+    if (b->vehicle[i].m->nq != 5 || b->vehicle[i].m->nv != 5) {
+      PyErr_Format(PyExc_ValueError, "states5: vehicle %d is not 5-DOF", i);
+      return NULL;
+    }
+  }
+  if (doubles(arg, &out, 13 * (Py_ssize_t)b->nvehicle, PyBUF_WRITABLE, "out")) {
+    return NULL;
+  }
+  double* row = out.buf;
+  for (int i = 0; i < b->nvehicle; i++, row += 13) {
+    const mjData* d = b->vehicle[i].d;
+    const double *q = d->qpos, *qd = d->qvel;
+    double ct = cos(q[4]), st = sin(q[4]), cp = cos(q[3]), sp = sin(q[3]);
+    double xd = qd[0], yd = qd[1], zd = qd[2], psid = qd[3];
+    row[0] = d->time;
+    row[1] = q[0];
+    row[2] = q[1];
+    row[3] = q[2];
+    row[4] = 0.0;
+    row[5] = q[4];
+    row[6] = q[3];
+    row[7] = cp * ct * xd + sp * ct * yd - st * zd;
+    row[8] = -sp * xd + cp * yd;
+    row[9] = cp * st * xd + sp * st * yd + ct * zd;
+    row[10] = -st * psid;
+    row[11] = qd[4];
+    row[12] = ct * psid;
+  }
+  PyBuffer_Release(&out);
+  Py_RETURN_NONE;
+}
+
 // close(): join the pool's threads; step() refuses afterwards.
 static PyObject* Batch_close(Batch* b, PyObject* unused) {
   (void)unused;
@@ -399,9 +457,11 @@ static PyObject* Batch_nthread(Batch* b, void* closure) {
 
 static PyMethodDef Batch_methods[] = {
     {"step", (PyCFunction)(void (*)(void))Batch_step, METH_FASTCALL,
-     "step(ctrl, out): one control period of every vehicle, GIL released."},
+     "step(ctrl, out[, totals]): one control period of every vehicle, GIL released; "
+     "the count of vehicles to look at."},
     {"contacts", (PyCFunction)Batch_contacts, METH_O, "Vehicle i's (time, geom1, geom2) list."},
     {"raw_states", (PyCFunction)Batch_raw_states, METH_O, "Fill (n, 14) time, qpos, qvel."},
+    {"states5", (PyCFunction)Batch_states5, METH_O, "Fill (n, 13) 5-DOF Simulator.state rows."},
     {"close", (PyCFunction)Batch_close, METH_NOARGS, "Join the pool's threads."},
     {NULL, NULL, 0, NULL},
 };

@@ -80,6 +80,8 @@ class BatchSimulator:
         self._totals = np.array([float(s._warning_total) for s in sims])
         self._no_divergence = np.zeros(n, dtype=bool)
         self._raw = np.zeros((n, _NRAW))
+        # Each simulator's own list (kept and filled in place, never rebound).
+        self._contact_lists = [s.substep_contacts for s in sims]
         self._dof5 = np.array([s.dof == 5 for s in sims])
         self._idx5, self._idx6 = np.flatnonzero(self._dof5), np.flatnonzero(~self._dof5)
         self.divergence: dict[int, str] = {}  # vehicle index -> why, of the last step
@@ -149,12 +151,12 @@ class BatchSimulator:
         except (ValueError, TypeError) as exc:
             raise ValueError(f"ctrl: expected numbers, {exc}") from None
         out = self._out
-        self._batch.step(c, out)
-        self._copy_contacts(out[:, 2])
+        look = self._batch.step(c, out, self._totals)  # flagged, touched or new warnings
+        self._copy_contacts(out[:, 2], look > 0)
         self.divergence = {}
-        flagged = (out[:, 0] != 0.0) | (out[:, 1] != self._totals)
-        if not flagged.any():  # the usual step
+        if not look:  # the usual step
             return self._no_divergence.copy()
+        flagged = (out[:, 0] != 0.0) | (out[:, 1] != self._totals)
         mask = np.zeros(self.n_vehicles, dtype=bool)
         for i in np.flatnonzero(flagged).tolist():
             sim = self.sims[i]
@@ -172,9 +174,10 @@ class BatchSimulator:
             )
         return mask
 
-    def _copy_contacts(self, counts: FloatArray) -> None:
-        # Most steps touch nothing: no contact now and none left from the last step.
-        if not (counts.any() or any(s.substep_contacts for s in self.sims)):
+    def _copy_contacts(self, counts: FloatArray, maybe: bool = True) -> None:
+        # Most steps touch nothing: no contact now (``maybe`` False says so) and none left
+        # from the last step.
+        if not ((maybe and counts.any()) or any(self._contact_lists)):
             return
         batch = self._batch
         for i, (sim, count) in enumerate(zip(self.sims, counts.tolist(), strict=True)):
@@ -189,10 +192,12 @@ class BatchSimulator:
         """(N, 13) [t, x, y, z, phi, theta, psi, u, v, w, p, q, r], equal bit for bit to
         ``[sim.state() for sim in sims]``: the same operations in the same order, on arrays
         (numpy's float64 sin/cos/atan2/asin are libm's here; the tests compare the bits)."""
+        if not self._idx6.size:  # all 5-DOF (the common case): in C, _states_5dof's order
+            out = np.empty((self.n_vehicles, 13))
+            self._batch.states5(out)
+            return out
         raw = self._raw
         self._batch.raw_states(raw)
-        if not self._idx6.size:  # all 5-DOF (the common case): no gathers
-            return _states_5dof(raw)
         out = np.empty((self.n_vehicles, 13))
         if self._idx5.size:
             out[self._idx5] = _states_5dof(raw[self._idx5])
