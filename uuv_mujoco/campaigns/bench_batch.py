@@ -1,8 +1,9 @@
 """``batch_campaign_speedup``: the bundled campaign swept with ``--batch K`` against ``--batch 1``.
 
 Both sides are ``run_sweep`` (the journal, the tables, the summary: what ``uuv-sim sweep``
-does, plots aside) of the first ``runs`` runs of ``models/campaigns/controllers_in_currents.toml``
-on one local Ray with 2 CPUs and 2 workers, started once and warmed up first. Rounds
+does, plots aside) of the runs (all, or the first ``runs``) of
+``models/campaigns/controllers_in_currents.toml`` on one local Ray with 2 CPUs and 2
+workers, started once and warmed up first. Rounds
 alternate the two sides and the median ratio is reported, so other load on the machine hits
 both alike. The same runs are then timed in-process, part by part (load, plan, build, fly,
 score), flown alone and flown as one batch, to say where the time goes.
@@ -22,7 +23,7 @@ from typing import Any
 
 from .spec import Campaign
 
-DEFAULT_RUNS = 32  # of the campaign's 60: 4 chunks of 8 for the 2 workers, ~1 min a sweep
+DEFAULT_RUNS = None  # the campaign's 60 runs: 8 chunks of 8 for the 2 workers, ~1 min a round
 
 
 def _campaign(runs: int | None) -> Campaign:

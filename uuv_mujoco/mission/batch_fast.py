@@ -160,8 +160,9 @@ def fly_fast(
                 log.raw[k, ids], log.out[k][:, ids], log.ctrl[k, ids] = raw, out, ctrl
                 log.wi[k, ids] = wi
             p = raw[:, 1:4]
-            inside = ((fl.lo <= p) & (p <= fl.hi)).all(axis=1)
-            if k >= fl.kmin or not inside.all() or (wi > fl.reached).any() or done.any():
+            box = (fl.lo <= p) & (p <= fl.hi)
+            if k >= fl.kmin or not box.all() or (wi > fl.reached).any() or done.any():
+                inside = box.all(axis=1)
                 passing = inside & ((wi > fl.reached) | (done != 0))
                 ending = (done != 0) | (fl.n_max <= k)
                 ending |= ~inside

@@ -214,7 +214,9 @@ def full_bench(quick: bool = False) -> dict[str, object]:
     figures.update(sweep_bench(runs=16, rounds=1 if quick else 2))
     from ..campaigns.bench_batch import batch_campaign_speedup
 
-    batched = batch_campaign_speedup(runs=16 if quick else 32, parts=False)
+    # The whole bundled campaign (60 runs), as the bar names it; --quick: its first 16.
+    batched = batch_campaign_speedup(runs=16 if quick else None, rounds=1 if quick else 2,
+                                     parts=False)  # fmt: skip
     figures.update({k: v for k, v in batched.items() if k.startswith("batch_campaign_")})
     try:
         from ..envs.bench import env_bench
