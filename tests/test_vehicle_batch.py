@@ -79,6 +79,7 @@ def test_sixteen_vehicles_fly_as_they_would_alone() -> None:
             mask = batch.step(ctrl[k])
             assert not mask.any()
             states.append(batch.states())
+            assert batch.touched == any(batch.contact_counts)
             for i, sim in enumerate(sims):
                 batch_runs[i].append(_history(sim))
                 batch_contacts[i].append(list(batch.substep_contacts[i]))
@@ -192,8 +193,10 @@ def test_five_dof_states_in_c_equal_each_simulators_state() -> None:
                 sim.data.qpos[:5] = rng.uniform(-4.0, 4.0, 5) * (k % 7 != 0)
                 sim.data.qvel[:5] = rng.uniform(-2.0, 2.0, 5) * (k % 5 != 0)
             got = batch.states()
-            raw = np.zeros((len(sims), 14))
-            batch._batch.raw_states(raw)
+            into = np.full((len(sims), 13), np.nan)
+            assert batch.states(into) is into
+            assert_array_equal(into.view(np.int64), got.view(np.int64))
+            raw = batch.raw_states(np.zeros((len(sims), 14)))
             assert_array_equal(got.view(np.int64), _states_5dof(raw).view(np.int64))
             for i, sim in enumerate(sims):
                 want = np.array(sim.state(), dtype=float)

@@ -25,7 +25,7 @@ import numpy as np
 from control.autopilot_compiled import KERNEL, BatchAutopilot, _step_c
 from control.batched import AttitudeBatch, LOSBatch, SurgeBatch
 
-from ..vehicle.batch import BatchSimulator, _divergence, _states_5dof
+from ..vehicle.batch import BatchSimulator, _states_5dof
 from .flight import Flight
 from .log import COLUMNS
 from .result import MissionEvent
@@ -145,9 +145,8 @@ def fly_fast(
                 batch = _batch(flights, fl, nthread)
             full = fl.full
             raw = log.raw[k] if full else fl.raw
-            batch._batch.raw_states(raw)
-            s = states[: len(fl.ids)]
-            batch._batch.states5(s)  # Simulator.state of each, in C (vehicle.batch.states)
+            batch.raw_states(raw)
+            s = batch.states(states[: len(fl.ids)])  # in C: every vehicle is 5-DOF
             out = log.out[k] if full else fl.out
             ctrl = log.ctrl[k] if full else fl.ctrl
             _step_c(fl.stride, fl.flat_table, fl.params, fl.flags, fl.pitch, fl.yaw,
@@ -224,31 +223,15 @@ _LOG_STATES = [_T, _X, _Y, _Z, _THETA, _PSI, _U, _V, _W, _Q, _R, 0, 0, 0, _PHI, 
 
 
 def _step(batch: BatchSimulator, ctrl: np.ndarray) -> bool:
-    """``batch.step(ctrl, raise_on_divergence=False)``, its checks only when the C side
-    flags something (or contacts of the last step are to be cleared); True when there are
-    divergences or contacts to hand to the flights."""
-    out = batch._out
-    if not batch._batch.step(ctrl, out, batch._totals) and not batch._touched:
-        return False  # the usual step: nothing flagged, touched or warned
-    touched = out[:, 2].any()
-    flagged = (out[:, 0] != 0.0) | (out[:, 1] != batch._totals)
-    batch._touched = touched  # type: ignore[attr-defined]
-    batch._copy_contacts(out[:, 2])
-    batch.divergence = {}
-    for i in np.flatnonzero(flagged).tolist():  # BatchSimulator.step's loop
-        sim = batch.sims[i]
-        why = _divergence(sim)
-        batch._totals[i] = sim._warning_total
-        if why is not None:
-            batch.divergence[i] = why
-    return bool(batch.divergence) or bool(touched)
+    """``batch.step(ctrl, raise_on_divergence=False)``; True when there are divergences or
+    contacts to hand to the flights."""
+    batch.step(ctrl, raise_on_divergence=False)
+    return bool(batch.divergence) or batch.touched
 
 
 def _batch(flights: list[Flight], fl: _Fleet, nthread: int) -> BatchSimulator:
     sims = [flights[i].sim for i in fl.ids.tolist()]
-    batch = BatchSimulator(sims, nthread=max(1, min(nthread, len(sims))))
-    batch._touched = any(s.substep_contacts for s in sims)  # type: ignore[attr-defined]
-    return batch
+    return BatchSimulator(sims, nthread=max(1, min(nthread, len(sims))))
 
 
 def _events(

@@ -85,6 +85,7 @@ class BatchSimulator:
         self._dof5 = np.array([s.dof == 5 for s in sims])
         self._idx5, self._idx6 = np.flatnonzero(self._dof5), np.flatnonzero(~self._dof5)
         self.divergence: dict[int, str] = {}  # vehicle index -> why, of the last step
+        self._look = 0  # vehicles the last step's C side asked to look at
 
     @property
     def n_vehicles(self) -> int:
@@ -99,6 +100,11 @@ class BatchSimulator:
     def substep_contacts(self) -> list[list[tuple[float, int, int]]]:
         """Each vehicle's ``Simulator.substep_contacts`` of the last step (its own list)."""
         return [s.substep_contacts for s in self.sims]
+
+    @property
+    def touched(self) -> bool:
+        """Whether any vehicle recorded a contact in the last step."""
+        return bool(self._look) and bool(self._out[:, 2].any())
 
     @property
     def contact_counts(self) -> FloatArray:
@@ -152,6 +158,7 @@ class BatchSimulator:
             raise ValueError(f"ctrl: expected numbers, {exc}") from None
         out = self._out
         look = self._batch.step(c, out, self._totals)  # flagged, touched or new warnings
+        self._look = look
         self._copy_contacts(out[:, 2], look > 0)
         self.divergence = {}
         if not look:  # the usual step
@@ -188,17 +195,24 @@ class BatchSimulator:
                 seen.clear()
 
     # -- state -------------------------------------------------------------------------
-    def states(self) -> FloatArray:
+    def raw_states(self, out: FloatArray) -> FloatArray:
+        """Fill ``out`` (N, 14) with each vehicle's time, qpos[0:7] and qvel[0:6] (zero
+        padded) and return it."""
+        self._batch.raw_states(out)
+        return out
+
+    def states(self, out: FloatArray | None = None) -> FloatArray:
         """(N, 13) [t, x, y, z, phi, theta, psi, u, v, w, p, q, r], equal bit for bit to
         ``[sim.state() for sim in sims]``: the same operations in the same order, on arrays
-        (numpy's float64 sin/cos/atan2/asin are libm's here; the tests compare the bits)."""
-        if not self._idx6.size:  # all 5-DOF (the common case): in C, _states_5dof's order
+        (numpy's float64 sin/cos/atan2/asin are libm's here; the tests compare the bits).
+        ``out``: a C-contiguous (N, 13) float64 array to fill instead of a new one."""
+        if out is None:
             out = np.empty((self.n_vehicles, 13))
+        if not self._idx6.size:  # all 5-DOF (the common case): in C, _states_5dof's order
             self._batch.states5(out)
             return out
         raw = self._raw
         self._batch.raw_states(raw)
-        out = np.empty((self.n_vehicles, 13))
         if self._idx5.size:
             out[self._idx5] = _states_5dof(raw[self._idx5])
         if self._idx6.size:
