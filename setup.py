@@ -59,7 +59,8 @@ setup(
         # Many vehicles' mj_step on a thread pool: a CPython extension linked like the plugin.
         Extension(
             "uuv_mujoco.vehicle._batch_step",
-            sources=["uuv_mujoco/vehicle/_batch_step.c"],
+            sources=["uuv_mujoco/vehicle/_batch_step.c", "uuv_mujoco/vehicle/_batch_states.c"],
+            depends=["uuv_mujoco/vehicle/_batch_step.h"],
             include_dirs=[str(MUJOCO / "include")],
             library_dirs=[str(MUJOCO)],
             # Installed: site-packages/uuv_mujoco/vehicle/ beside site-packages/mujoco/.
@@ -71,6 +72,7 @@ setup(
         Extension(
             "control._autopilot",
             sources=["control/_autopilot.c"],
+            depends=["control/_py_math.h"],
             extra_compile_args=KERNEL_ARGS,
         ),
         Extension(

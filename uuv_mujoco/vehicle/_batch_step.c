@@ -10,48 +10,7 @@
 //
 // No global state: the pool, its threads and every buffer belong to one Batch object.
 
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
-#include <math.h>
-#include <pthread.h>
-#include <stdlib.h>
-#include <string.h>
-
-#include <mujoco/mujoco.h>
-
-#define MAX_SPEED 1e4  // as simulator.MAX_SPEED
-enum { NRAW = 14 };    // raw state row: time, qpos[0:7], qvel[0:6] (zero padded)
-
-typedef struct {
-  double time;
-  int geom1, geom2;
-} Contact;
-
-typedef struct {
-  mjModel* m;
-  mjData* d;
-  int nsub;
-  int act[3];        // ctrl indices of tau1, tau5, tau6
-  Contact* contact;  // contacts of the last step, in Simulator.substep_contacts order
-  Py_ssize_t ncontact, capacity;
-  int out_of_memory;
-} Vehicle;
-
-typedef struct {
-  PyObject_HEAD
-  int nvehicle, nthread, nworker;
-  Vehicle* vehicle;
-  PyObject* keep;  // the Python owners of the models and datas, kept alive
-  pthread_t* worker;
-  pthread_mutex_t lock;
-  pthread_cond_t wake, done;
-  unsigned long generation;  // bumped once per step; workers wait for a new one
-  int busy;                  // workers still on the current step
-  int next;                  // next vehicle to take (atomic)
-  int stop, threads_ok, closed;
-  const double* ctrl;  // (nvehicle, 3) of the current step
-  double* out;         // (nvehicle, 3): may have diverged (0/1), warning total, contacts
-} Batch;
+#include "_batch_step.h"
 
 static int add_contact(Vehicle* v, double time, int geom1, int geom2) {
   if (v->ncontact == v->capacity) {
@@ -266,7 +225,7 @@ static int Batch_init(Batch* b, PyObject* args, PyObject* kwds) {
   return 0;
 }
 
-static int doubles(PyObject* obj, Py_buffer* view, Py_ssize_t n, int flags, const char* name) {
+int batch_doubles(PyObject* obj, Py_buffer* view, Py_ssize_t n, int flags, const char* name) {
   if (PyObject_GetBuffer(obj, view, flags | PyBUF_C_CONTIGUOUS | PyBUF_FORMAT)) {
     return -1;
   }
@@ -291,17 +250,17 @@ static PyObject* Batch_step(Batch* b, PyObject* const* args, Py_ssize_t nargs) {
     return NULL;
   }
   Py_buffer ctrl, out;
-  if (doubles(args[0], &ctrl, 3 * (Py_ssize_t)b->nvehicle, 0, "ctrl")) {
+  if (batch_doubles(args[0], &ctrl, 3 * (Py_ssize_t)b->nvehicle, 0, "ctrl")) {
     return NULL;
   }
-  if (doubles(args[1], &out, 3 * (Py_ssize_t)b->nvehicle, PyBUF_WRITABLE, "out")) {
+  if (batch_doubles(args[1], &out, 3 * (Py_ssize_t)b->nvehicle, PyBUF_WRITABLE, "out")) {
     PyBuffer_Release(&ctrl);
     return NULL;
   }
   b->ctrl = (const double*)ctrl.buf;
   b->out = out.buf;
   Py_buffer totals = {0};
-  if (nargs == 3 && doubles(args[2], &totals, (Py_ssize_t)b->nvehicle, 0, "totals")) {
+  if (nargs == 3 && batch_doubles(args[2], &totals, (Py_ssize_t)b->nvehicle, 0, "totals")) {
     PyBuffer_Release(&ctrl);
     PyBuffer_Release(&out);
     return NULL;
@@ -373,71 +332,6 @@ static PyObject* Batch_contacts(Batch* b, PyObject* arg) {
     PyList_SET_ITEM(list, c, item);
   }
   return list;
-}
-
-// raw_states(out (n, 14)): time, qpos[0:7], qvel[0:6] of every vehicle, zero padded.
-static PyObject* Batch_raw_states(Batch* b, PyObject* arg) {
-  Py_buffer out;
-  if (b->vehicle == NULL) {
-    PyErr_SetString(PyExc_RuntimeError, "Batch is not initialised");
-    return NULL;
-  }
-  if (doubles(arg, &out, NRAW * (Py_ssize_t)b->nvehicle, PyBUF_WRITABLE, "out")) {
-    return NULL;
-  }
-  double* row = out.buf;
-  for (int i = 0; i < b->nvehicle; i++, row += NRAW) {
-    const mjModel* m = b->vehicle[i].m;
-    const mjData* d = b->vehicle[i].d;
-    int nq = m->nq < 7 ? m->nq : 7, nv = m->nv < 6 ? m->nv : 6;
-    memset(row, 0, NRAW * sizeof(double));
-    row[0] = d->time;
-    memcpy(row + 1, d->qpos, (size_t)nq * sizeof(double));
-    memcpy(row + 8, d->qvel, (size_t)nv * sizeof(double));
-  }
-  PyBuffer_Release(&out);
-  Py_RETURN_NONE;
-}
-
-// states5(out (n, 13)): Simulator.state of 5-DOF vehicles (qpos x, y, z, psi, theta), the
-// arithmetic of batch._states_5dof in its order (-ffp-contract=off, libm's sin and cos).
-static PyObject* Batch_states5(Batch* b, PyObject* arg) {
-  Py_buffer out;
-  if (b->vehicle == NULL) {
-    PyErr_SetString(PyExc_RuntimeError, "Batch is not initialised");
-    return NULL;
-  }
-  for (int i = 0; i < b->nvehicle; i++) {
-    if (b->vehicle[i].m->nq != 5 || b->vehicle[i].m->nv != 5) {
-      PyErr_Format(PyExc_ValueError, "states5: vehicle %d is not 5-DOF", i);
-      return NULL;
-    }
-  }
-  if (doubles(arg, &out, 13 * (Py_ssize_t)b->nvehicle, PyBUF_WRITABLE, "out")) {
-    return NULL;
-  }
-  double* row = out.buf;
-  for (int i = 0; i < b->nvehicle; i++, row += 13) {
-    const mjData* d = b->vehicle[i].d;
-    const double *q = d->qpos, *qd = d->qvel;
-    double ct = cos(q[4]), st = sin(q[4]), cp = cos(q[3]), sp = sin(q[3]);
-    double xd = qd[0], yd = qd[1], zd = qd[2], psid = qd[3];
-    row[0] = d->time;
-    row[1] = q[0];
-    row[2] = q[1];
-    row[3] = q[2];
-    row[4] = 0.0;
-    row[5] = q[4];
-    row[6] = q[3];
-    row[7] = cp * ct * xd + sp * ct * yd - st * zd;
-    row[8] = -sp * xd + cp * yd;
-    row[9] = cp * st * xd + sp * st * yd + ct * zd;
-    row[10] = -st * psid;
-    row[11] = qd[4];
-    row[12] = ct * psid;
-  }
-  PyBuffer_Release(&out);
-  Py_RETURN_NONE;
 }
 
 // close(): join the pool's threads; step() refuses afterwards.
