@@ -10,18 +10,11 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from test_vehicle_remus100 import _nu_dot, _spec, remus_variant
 
 from uuv_mujoco import frames
-from uuv_mujoco.vehicle import plugin
 from uuv_mujoco.vehicle import remus100 as mj_remus
 from uuv_mujoco.vehicle.fossen import FossenVehicle, remus100
-
-T6 = np.array([1.0, -1.0, -1.0, 1.0, -1.0, -1.0])  # FRD <-> FLU
-
-
-def _spec() -> mujoco.MjSpec:
-    plugin.load()
-    return mujoco.MjSpec.from_file(str(mj_remus.remus100_xml(scene=False)))
 
 
 def _set_current(model: mujoco.MjModel, data: mujoco.MjData, ned) -> None:
@@ -30,33 +23,9 @@ def _set_current(model: mujoco.MjModel, data: mujoco.MjData, ned) -> None:
     data.plugin_state[adr : adr + 3] = ned
 
 
-def _nu_dot(data: mujoco.MjData) -> np.ndarray:
-    R = frames.matrix_from_quat(data.qpos[3:7])
-    v, om = R.T @ data.qvel[:3], data.qvel[3:6]
-    return T6 * np.concatenate([R.T @ data.qacc[:3] - np.cross(om, v), data.qacc[3:6]])
-
-
-def _variant(name: str):
-    spec, params = _spec(), remus100()
-    if name != "remus100":
-        # A dense M_A, the translational part partly armature, no dropped C_A terms: every
-        # added-mass path (iso, lumped, the solved remainder) sees the current.
-        rng = np.random.default_rng(5)
-        b = rng.normal(size=(6, 6)) * np.sqrt([0.5, 10, 10, 0.01, 1, 1])
-        added = b @ b.T + np.diag(np.diag(params.added_mass))
-        lumped = [0.5, 1.0, 1.2]
-        spec.numeric("fossen_added_mass").data = added.ravel().tolist()
-        spec.numeric("fossen_lumped_inertia").data = lumped
-        spec.delete(spec.numeric("fossen_added_coriolis_dropped"))
-        spec.body("hull").inertia = (np.array(params.inertia_cg) + lumped).tolist()
-        spec.joint("root").armature = 0.3
-        params = remus100(added_mass=tuple(map(tuple, added)), dropped_added_coriolis=())
-    return spec.compile(), params
-
-
 @pytest.mark.parametrize("variant", ["remus100", "full added mass, armature"])
 def test_with_a_current_mujoco_accelerations_equal_the_oracle(variant: str) -> None:
-    model, params = _variant(variant)
+    model, params = remus_variant(variant)
     data = mujoco.MjData(model)
     vehicle = FossenVehicle(params)
     total = vehicle.m_rb + vehicle.m_a
@@ -81,7 +50,7 @@ def test_the_current_changes_the_forces_as_the_relative_velocity_does() -> None:
     # The check can fail: the same state with and without the current differs, and a hull
     # moving with the water (nu = [R^T v_c, 0]) feels only what a hull at rest in still
     # water feels (buoyancy and weight), whatever its attitude.
-    model, params = _variant("remus100")
+    model, params = remus_variant("remus100")
     data = mujoco.MjData(model)
     vehicle = FossenVehicle(params, current=(0.7, -0.3, 0.2))
     eta = np.array([1.0, 2.0, 5.0, 0.2, -0.3, 1.1])

@@ -183,12 +183,12 @@ def test_plugin_force_terms_equal_the_python_oracle_to_1e12() -> None:
     assert worst < 1e-12, worst
 
 
-@pytest.mark.parametrize("variant", ["remus100", "full added mass, armature"])
-def test_mujoco_accelerations_equal_fossens_equations(variant: str) -> None:
-    # The whole right-hand side: MuJoCo's rigid body + the plugin (added mass solved, C_A with
-    # PVS's dropped terms) against M^-1 (tau - C nu - g) of fossen.py, as forces M dnu.
+def remus_variant(name: str):
+    """(MjModel, FossenParams): the REMUS 100 as PVS has it ("remus100"), or with a dense
+    M_A, the translational part partly armature and no dropped C_A terms, so every
+    added-mass path (iso, lumped, the solved remainder) is exercised."""
     spec, params = _spec(), remus100()
-    if variant != "remus100":
+    if name != "remus100":
         rng = np.random.default_rng(5)
         b = rng.normal(size=(6, 6)) * np.sqrt([0.5, 10, 10, 0.01, 1, 1])
         added = b @ b.T + np.diag(np.diag(params.added_mass))
@@ -199,7 +199,14 @@ def test_mujoco_accelerations_equal_fossens_equations(variant: str) -> None:
         spec.body("hull").inertia = (np.array(params.inertia_cg) + lumped).tolist()
         spec.joint("root").armature = 0.3  # translational iso, rotational carried too
         params = remus100(added_mass=tuple(map(tuple, added)), dropped_added_coriolis=())
-    model = spec.compile()
+    return spec.compile(), params
+
+
+@pytest.mark.parametrize("variant", ["remus100", "full added mass, armature"])
+def test_mujoco_accelerations_equal_fossens_equations(variant: str) -> None:
+    # The whole right-hand side: MuJoCo's rigid body + the plugin (added mass solved, C_A with
+    # PVS's dropped terms) against M^-1 (tau - C nu - g) of fossen.py, as forces M dnu.
+    model, params = remus_variant(variant)
     data = mujoco.MjData(model)
     vehicle = FossenVehicle(params)
     total = vehicle.m_rb + vehicle.m_a
